@@ -1,0 +1,798 @@
+//! The body: one control tick from a [`Command`] to twelve joint commands.
+//!
+//! ```text
+//! Command ─► slew ─► state machine ─► gait clock ─► foot targets (footprint frame)
+//!        ─► COM compensation + posture ─► feet in body frame ─► leg IK ─► servo calibration
+//!        ─► TickOutput { joints, legs (FK), feet, COM, support polygon, margin, pose }
+//! ```
+//!
+//! # Frames
+//! Foot targets live in the **footprint frame**: on the ground under the body's neutral position,
+//! with the body's axes but none of its posture. The body (`base_link`) sits in it at
+//! `(shift_x, shift_y, height)`, rotated by roll, pitch and yaw. Odometry integrates the footprint
+//! frame's motion over the ground, so [`TickOutput::world_from_body`] walks across the world.
+//!
+//! # States
+//! `Home` (servos at their home degrees) → `Moving` (a timed servo move) → `Standing` →
+//! `Starting` (the body shifts over before the first foot lifts, with COM compensation) →
+//! `Walking` → `Stopping` (every foot takes one last step to its standing point) → `Standing`.
+//! A gait change, the stand action and the home action all first bring the body to `Standing`,
+//! so none of them ever makes a foot jump.
+
+use crate::config::RobotConfig;
+use crate::gait::{Gait, StepMotion, frac, swing_point};
+use crate::leg::{self, Joint, JointAngles, LegId, LegPoints};
+use crate::servo::{JointCommand, TimedMove};
+use crate::stability::{
+    SupportPolygon, center_of_mass, closest_safe_point, shift_gain, smoothstep,
+};
+use crate::steering::{Steering, SteeringError, step_motion};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
+
+/// The largest accepted time step, seconds.
+pub const MAX_DT_S: f32 = 0.05;
+
+/// How long the body takes to shift over before the first step, and back after the last, s.
+pub const SHIFT_TIME_S: f32 = 0.3;
+
+/// Extra margin the compensation aims for beyond the configured one, absorbing the COM model's
+/// linearisation, metres.
+const MARGIN_BUFFER_M: f32 = 0.003;
+
+/// Shortest COM transition between two support triangles, as a fraction of the gait cycle. When
+/// the four-foot phase is shorter (stance fraction 0.75 has none) the transition reaches into
+/// the swings on either side, centred on the hand-over.
+const MIN_TRANSITION: f32 = 0.05;
+
+/// The slowest cadence while walking, as a fraction of the maximum speed, so a stop completes.
+const MIN_CADENCE: f32 = 0.1;
+
+/// What the operator asks for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Walk and pose as the steering says (standing when the motion inputs are zero).
+    Walk,
+    /// Stop walking and stand; posture inputs still apply.
+    Stand,
+    /// Stop, then move every servo to its home degrees (the seed's `Home()`).
+    Home,
+}
+
+/// One command: the steering, the gait and the mode. Pass the latest command every tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Command {
+    /// Steering inputs (targets; the body slews toward them).
+    pub steering: Steering,
+    /// The gait to walk in.
+    pub gait: Gait,
+    /// Walk, stand or home.
+    pub mode: Mode,
+}
+
+impl Command {
+    /// Stand still in the walk gait.
+    pub const STAND: Command = Command {
+        steering: Steering::STAND,
+        gait: Gait::Walk,
+        mode: Mode::Walk,
+    };
+
+    /// Checks the command against the robot's limits.
+    pub fn validate(&self, config: &RobotConfig) -> Result<(), CommandError> {
+        self.steering
+            .validate(config.gait.max_speed_mps)
+            .map_err(CommandError::Steering)?;
+        if !self.gait.is_valid() {
+            return Err(CommandError::Gait);
+        }
+        Ok(())
+    }
+}
+
+impl Default for Command {
+    fn default() -> Self {
+        Command::STAND
+    }
+}
+
+/// Why a tick's input was rejected. The tick still runs, on the last valid command.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CommandError {
+    /// A steering input is invalid.
+    Steering(SteeringError),
+    /// A custom gait's offsets are not all in `[0, 1)`.
+    Gait,
+    /// `dt` is not in `(0, MAX_DT_S]`; the tick did not advance time.
+    TimeStep,
+}
+
+impl core::fmt::Display for CommandError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            CommandError::Steering(e) => e.fmt(f),
+            CommandError::Gait => f.write_str("gait offsets must be finite and in [0, 1)"),
+            CommandError::TimeStep => write!(f, "time step must be in (0, {MAX_DT_S}] s"),
+        }
+    }
+}
+
+/// Where the body is in its life cycle (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BodyState {
+    /// Servos held at their home degrees.
+    Home,
+    /// A timed servo move is under way.
+    Moving,
+    /// Standing in the walking position; posture inputs apply.
+    Standing,
+    /// Shifting the body over before the first step.
+    Starting,
+    /// Walking.
+    Walking,
+    /// Taking the last steps back to the standing position.
+    Stopping,
+}
+
+impl BodyState {
+    /// The state's name as used in logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            BodyState::Home => "home",
+            BodyState::Moving => "moving",
+            BodyState::Standing => "standing",
+            BodyState::Starting => "starting",
+            BodyState::Walking => "walking",
+            BodyState::Stopping => "stopping",
+        }
+    }
+}
+
+/// One foot in a tick's output.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FootState {
+    /// Where the commanded joint angles put the foot, body frame (what is drawn).
+    pub position_m: Vector3<f32>,
+    /// The foot target the gait asked for, body frame.
+    pub target_m: Vector3<f32>,
+    /// The same target in the footprint frame (ground at z = 0).
+    pub target_in_footprint_m: Vector3<f32>,
+    /// The leg's gait phase in `[0, 1)`.
+    pub phase: f32,
+    /// On the ground (in stance).
+    pub stance: bool,
+    /// The target was reachable; when false, the leg keeps its last reachable angles.
+    pub reachable: bool,
+}
+
+/// Everything one tick computed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickOutput {
+    /// Ticks since the body was made, starting at 1.
+    pub tick: u64,
+    /// The body's state after this tick.
+    pub state: BodyState,
+    /// The active gait.
+    pub gait: Gait,
+    /// The gait clock's phase in `[0, 1)`.
+    pub phase: f32,
+    /// The slewed steering the tick applied.
+    pub steering: Steering,
+    /// Every joint's command, `[leg][joint]`.
+    pub joints: [[JointCommand; 3]; 4],
+    /// Every leg's joint points from forward kinematics of the commanded angles, body frame.
+    pub legs: [LegPoints; 4],
+    /// The feet.
+    pub feet: [FootState; 4],
+    /// Centre of mass, body frame.
+    pub com_m: Vector3<f32>,
+    /// The COM's ground projection, footprint frame.
+    pub com_ground_m: Vector2<f32>,
+    /// Support polygon of the feet in stance, footprint frame.
+    pub support: SupportPolygon,
+    /// Static stability margin: distance from the COM projection to the nearest support edge,
+    /// positive inside, metres.
+    pub stability_margin_m: f32,
+    /// The COM compensation's body shift, footprint frame, metres.
+    pub compensation_m: Vector2<f32>,
+    /// The body's pose in the world (odometry ∘ posture): `world → base_link`.
+    pub world_from_body: Isometry3<f32>,
+    /// The footprint frame's pose in the world (odometry only).
+    pub world_from_footprint: Isometry3<f32>,
+    /// Ground speed of the body from the step and the stance time, m/s.
+    pub ground_speed_mps: f32,
+    /// Yaw rate of the body, rad/s.
+    pub yaw_rate_rps: f32,
+    /// The reason this tick's command or `dt` was rejected, if it was.
+    pub error: Option<CommandError>,
+}
+
+impl TickOutput {
+    /// The command of one joint.
+    pub fn joint(&self, leg: LegId, joint: Joint) -> &JointCommand {
+        &self.joints[leg.index()][joint.index()]
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Foot {
+    /// Position in the footprint frame.
+    position: Vector3<f32>,
+    /// Where the current (or last) swing started, ground plane.
+    liftoff: Vector2<f32>,
+    /// Touched down since the stop began.
+    landed: bool,
+}
+
+/// The robot's body: all the state of the motion core. Feed it [`Body::tick`].
+#[derive(Clone, Debug)]
+pub struct Body {
+    config: RobotConfig,
+    command: Command,
+    steering: Steering,
+    gait: Gait,
+    state: BodyState,
+    timed_move: Option<TimedMove>,
+    move_ends_home: bool,
+    phase: f32,
+    feet: [Foot; 4],
+    neutral: [Vector2<f32>; 4],
+    neutral_radius_m: f32,
+    angles: [JointAngles; 4],
+    servo_deg: [[f32; 3]; 4],
+    shift: Vector2<f32>,
+    blend_from: Vector2<f32>,
+    blend_elapsed_s: f32,
+    com_ground: Vector2<f32>,
+    odometry: (Vector2<f32>, f32),
+    tick: u64,
+}
+
+impl Body {
+    /// A body standing in the walking position.
+    pub fn new(config: RobotConfig) -> Result<Body, crate::config::ConfigError> {
+        config.validate()?;
+        let neutral = LegId::ALL.map(|leg| {
+            let coax = leg.coax_in_body(&config.geometry);
+            let x = if leg.is_front() {
+                config.stand.front_x_m
+            } else {
+                config.stand.rear_x_m
+            };
+            Vector2::new(coax.x + x, coax.y + leg.side() * config.geometry.leg.coax_m)
+        });
+        let neutral_radius_m = neutral.iter().map(|n| n.norm()).sum::<f32>() / 4.0;
+        let mut body = Body {
+            config,
+            command: Command::STAND,
+            steering: Steering::STAND,
+            gait: Gait::Walk,
+            state: BodyState::Standing,
+            timed_move: None,
+            move_ends_home: false,
+            phase: 0.0,
+            feet: neutral.map(|n| Foot {
+                position: Vector3::new(n.x, n.y, 0.0),
+                liftoff: n,
+                landed: true,
+            }),
+            neutral,
+            neutral_radius_m,
+            angles: [JointAngles::default(); 4],
+            servo_deg: [[0.0; 3]; 4],
+            shift: Vector2::zeros(),
+            blend_from: Vector2::zeros(),
+            blend_elapsed_s: SHIFT_TIME_S,
+            com_ground: Vector2::zeros(),
+            odometry: (Vector2::zeros(), 0.0),
+            tick: 0,
+        };
+        body.angles = body.standing_angles()?;
+        for leg in LegId::ALL {
+            for joint in Joint::ALL {
+                let servo = body.config.servo(leg, joint);
+                body.servo_deg[leg.index()][joint.index()] =
+                    servo.degrees_from_angle(body.angles[leg.index()].get(joint));
+            }
+        }
+        // Seed the COM estimate with the standing pose.
+        let out = body.tick(0.0, &Command::STAND);
+        body.com_ground = out.com_ground_m;
+        body.tick = 0;
+        Ok(body)
+    }
+
+    /// A body whose servos are at their home degrees, as after the seed's `Home()` at boot. The
+    /// first `Walk` or `Stand` command moves it to the walking position with a timed move.
+    pub fn at_home(config: RobotConfig) -> Result<Body, crate::config::ConfigError> {
+        let mut body = Body::new(config)?;
+        body.state = BodyState::Home;
+        body.servo_deg = body.home_deg();
+        body.command.mode = Mode::Home;
+        Ok(body)
+    }
+
+    /// The configuration this body runs.
+    pub fn config(&self) -> &RobotConfig {
+        &self.config
+    }
+
+    /// The current state.
+    pub fn state(&self) -> BodyState {
+        self.state
+    }
+
+    /// The last valid command.
+    pub fn command(&self) -> &Command {
+        &self.command
+    }
+
+    fn standing_angles(&self) -> Result<[JointAngles; 4], crate::config::ConfigError> {
+        let mut out = [JointAngles::default(); 4];
+        for leg in LegId::ALL {
+            let n = self.neutral[leg.index()];
+            let foot = Vector3::new(n.x, n.y, -self.config.stand.height_m);
+            out[leg.index()] = leg::inverse_kinematics(&self.config.geometry, leg, &foot)
+                .map_err(|_| {
+                    crate::config::ConfigError::OutOfRange(
+                        crate::config::ConfigField::StandHeight,
+                    )
+                })?;
+        }
+        Ok(out)
+    }
+
+    fn home_deg(&self) -> [[f32; 3]; 4] {
+        LegId::ALL.map(|leg| Joint::ALL.map(|joint| self.config.servo(leg, joint).home_deg))
+    }
+
+    fn walking_deg(&self) -> [[f32; 3]; 4] {
+        let angles = self.standing_angles().unwrap_or(self.angles);
+        LegId::ALL.map(|leg| {
+            Joint::ALL.map(|joint| {
+                let servo = self.config.servo(leg, joint);
+                servo
+                    .command(angles[leg.index()].get(joint))
+                    .servo_deg
+                    .clamp(servo.min_deg, servo.max_deg)
+            })
+        })
+    }
+
+    fn compensating(&self) -> Option<[(LegId, f32); 4]> {
+        if self.config.gait.com_compensation {
+            self.gait.swing_sequence(self.config.gait.stance_fraction)
+        } else {
+            None
+        }
+    }
+
+    /// Advances the body by `dt` seconds under `command` and returns every joint command.
+    ///
+    /// Deterministic, allocation-free and bounded in time. An invalid command or `dt` is
+    /// reported in [`TickOutput::error`] and the tick runs on the last valid command (with no
+    /// time step for an invalid `dt`); nothing here panics or yields NaN for finite input.
+    pub fn tick(&mut self, dt: f32, command: &Command) -> TickOutput {
+        let mut error = None;
+        let dt = if dt.is_finite() && dt > 0.0 && dt <= MAX_DT_S {
+            dt
+        } else {
+            if dt != 0.0 {
+                error = Some(CommandError::TimeStep);
+            }
+            0.0
+        };
+        match command.validate(&self.config) {
+            Ok(()) => self.command = *command,
+            Err(e) => error = Some(e),
+        }
+        self.tick += 1;
+        let command = self.command;
+        let gait_cfg = self.config.gait;
+
+        // The steering the body slews toward: no motion while a stop is wanted.
+        let must_stop = command.mode != Mode::Walk
+            || command.gait != self.gait
+            || command.steering.speed_mps <= 0.0;
+        let mut target = command.steering;
+        if must_stop {
+            target.forward = 0.0;
+            target.left = 0.0;
+            target.turn = 0.0;
+        }
+        if matches!(self.state, BodyState::Home | BodyState::Moving) {
+            target = Steering {
+                speed_mps: target.speed_mps,
+                ramp: target.ramp,
+                slew_per_s: target.slew_per_s,
+                ..Steering::STAND
+            };
+        }
+        self.steering.slew_toward(&target, dt, gait_cfg.max_speed_mps);
+        let motion_inputs =
+            self.steering.forward != 0.0 || self.steering.left != 0.0 || self.steering.turn != 0.0;
+
+        // State machine.
+        match self.state {
+            BodyState::Home => {
+                if command.mode != Mode::Home {
+                    self.begin_move(self.walking_deg(), false);
+                }
+            }
+            BodyState::Moving => {
+                if let Some(m) = self.timed_move.as_mut() {
+                    m.advance(dt);
+                    if m.is_done() {
+                        self.state = if self.move_ends_home {
+                            BodyState::Home
+                        } else {
+                            self.reset_feet();
+                            BodyState::Standing
+                        };
+                        self.timed_move = None;
+                    }
+                }
+            }
+            BodyState::Standing => {
+                if command.gait != self.gait {
+                    self.gait = command.gait;
+                }
+                if command.mode == Mode::Home {
+                    self.begin_move(self.home_deg(), true);
+                } else if motion_inputs {
+                    self.phase = 0.0;
+                    for foot in &mut self.feet {
+                        foot.landed = false;
+                    }
+                    self.blend_from = self.shift;
+                    self.blend_elapsed_s = 0.0;
+                    self.state = if self.compensating().is_some() {
+                        BodyState::Starting
+                    } else {
+                        BodyState::Walking
+                    };
+                }
+            }
+            BodyState::Starting => {
+                self.blend_elapsed_s += dt;
+                if !motion_inputs {
+                    self.enter_standing();
+                } else if self.blend_elapsed_s >= SHIFT_TIME_S {
+                    self.state = BodyState::Walking;
+                }
+            }
+            BodyState::Walking | BodyState::Stopping => {
+                if !motion_inputs && self.state == BodyState::Walking {
+                    self.state = BodyState::Stopping;
+                    for foot in &mut self.feet {
+                        foot.landed = false;
+                    }
+                } else if motion_inputs && self.state == BodyState::Stopping {
+                    self.state = BodyState::Walking;
+                }
+            }
+        }
+
+        let motion = step_motion(&self.config, &self.steering, self.neutral_radius_m);
+        let stance = gait_cfg.stance_fraction;
+        let cadence = self
+            .steering
+            .speed_mps
+            .max(MIN_CADENCE * gait_cfg.max_speed_mps);
+        let cycle_s = gait_cfg.stride_m / cadence;
+        let mut ground_speed_mps = 0.0;
+        let mut yaw_rate_rps = 0.0;
+        if matches!(self.state, BodyState::Walking | BodyState::Stopping) {
+            let dphase = (dt / cycle_s).min(0.5 * stance.min(1.0 - stance));
+            self.advance_feet(&motion, dphase);
+            let (d, dyaw) = motion.body_motion(dphase / stance);
+            let (p, yaw) = self.odometry;
+            self.odometry = (p + crate::gait::rotate(&d, yaw), yaw + dyaw);
+            self.phase = frac(self.phase + dphase);
+            if self.state == BodyState::Stopping && self.feet.iter().all(|f| f.landed) {
+                self.reset_feet();
+                self.enter_standing();
+            }
+            let stance_s = stance * cycle_s;
+            ground_speed_mps = motion.translation_m.norm() / stance_s;
+            yaw_rate_rps = motion.rotation_rad / stance_s;
+        }
+
+        // COM compensation.
+        let gain = shift_gain(&self.config.mass);
+        let unshifted_com = self.com_ground - self.shift * gain;
+        let planned = match self.compensating() {
+            Some(seq)
+                if matches!(
+                    self.state,
+                    BodyState::Starting | BodyState::Walking | BodyState::Stopping
+                ) =>
+            {
+                self.plan_shift(&seq, &unshifted_com) / gain
+            }
+            _ => Vector2::zeros(),
+        };
+        self.shift = match self.state {
+            BodyState::Walking | BodyState::Stopping => planned,
+            BodyState::Starting => {
+                let s = smoothstep(self.blend_elapsed_s / SHIFT_TIME_S);
+                self.blend_from + (planned - self.blend_from) * s
+            }
+            BodyState::Standing => {
+                self.blend_elapsed_s += dt;
+                self.blend_from * (1.0 - smoothstep(self.blend_elapsed_s / SHIFT_TIME_S))
+            }
+            BodyState::Home | BodyState::Moving => Vector2::zeros(),
+        };
+
+        let mut out = self.output(error);
+        out.ground_speed_mps = ground_speed_mps;
+        out.yaw_rate_rps = yaw_rate_rps;
+        self.com_ground = out.com_ground_m;
+        out
+    }
+
+    fn begin_move(&mut self, to: [[f32; 3]; 4], ends_home: bool) {
+        let m = TimedMove::new(
+            self.servo_deg,
+            to,
+            self.config.servo_move_speed_dps,
+            self.steering.ramp,
+        );
+        self.timed_move = Some(m);
+        self.move_ends_home = ends_home;
+        self.state = BodyState::Moving;
+    }
+
+    fn enter_standing(&mut self) {
+        self.state = BodyState::Standing;
+        self.blend_from = self.shift;
+        self.blend_elapsed_s = 0.0;
+    }
+
+    fn reset_feet(&mut self) {
+        for (foot, n) in self.feet.iter_mut().zip(&self.neutral) {
+            foot.position = Vector3::new(n.x, n.y, 0.0);
+            foot.liftoff = *n;
+            foot.landed = true;
+        }
+    }
+
+    /// Moves every foot through `dphase` of the gait: stance feet with the ground (all by the
+    /// same rigid motion, so none slips), swing feet along the Bézier to their touchdown point.
+    fn advance_feet(&mut self, motion: &StepMotion, dphase: f32) {
+        let stance = self.config.gait.stance_fraction;
+        let offsets = self.gait.offsets();
+        for leg in LegId::ALL {
+            let i = leg.index();
+            let neutral = self.neutral[i];
+            let height = if leg.is_front() {
+                self.config.gait.swing_height_front_m
+            } else {
+                self.config.gait.swing_height_rear_m
+            };
+            let foot = &mut self.feet[i];
+            let p0 = frac(self.phase + offsets[i]);
+            let p1 = p0 + dphase;
+            let touchdown = motion.ground_point(&neutral, 0.5);
+            let ground = |p: &Vector3<f32>, fraction: f32| {
+                let q = motion.carry(&p.xy(), fraction);
+                Vector3::new(q.x, q.y, 0.0)
+            };
+            if p0 <= stance {
+                if p1 <= stance {
+                    foot.position = ground(&foot.position, dphase / stance);
+                } else {
+                    let lifted = ground(&foot.position, (stance - p0) / stance);
+                    foot.liftoff = lifted.xy();
+                    let t = (p1 - stance) / (1.0 - stance);
+                    foot.position = swing_point(&foot.liftoff, &touchdown, t, height);
+                }
+            } else if p1 < 1.0 {
+                let t = (p1 - stance) / (1.0 - stance);
+                foot.position = swing_point(&foot.liftoff, &touchdown, t, height);
+            } else {
+                let landed = Vector3::new(touchdown.x, touchdown.y, 0.0);
+                foot.position = ground(&landed, (p1 - 1.0) / stance);
+                foot.landed = true;
+            }
+        }
+    }
+
+    /// The COM target (ground plane, footprint frame) of the compensation at the current phase,
+    /// relative to the COM the body would have unshifted.
+    fn plan_shift(&self, seq: &[(LegId, f32); 4], unshifted: &Vector2<f32>) -> Vector2<f32> {
+        let stance = self.config.gait.stance_fraction;
+        let swing = 1.0 - stance;
+        let inset = self.config.gait.stability_margin_m + MARGIN_BUFFER_M;
+        let ground = self.feet.map(|f| f.position.xy());
+        let targets = seq.map(|(lifted, _)| {
+            let mut tri = [Vector2::zeros(); 3];
+            let mut k = 0;
+            for leg in LegId::ALL {
+                if leg != lifted && k < 3 {
+                    tri[k] = ground[leg.index()];
+                    k += 1;
+                }
+            }
+            closest_safe_point(&tri, inset, unshifted)
+        });
+        // Hand-over i goes from the triangle of seq[i]'s swing to that of seq[i + 1].
+        let mut centres = [0.0f32; 4];
+        let mut widths = [0.0f32; 4];
+        for i in 0..4 {
+            let start = seq[i].1;
+            let next = seq[(i + 1) % 4].1;
+            let gap = (frac(next - start) - swing).max(0.0);
+            centres[i] = frac(start + swing + 0.5 * gap);
+            widths[i] = gap.max(MIN_TRANSITION);
+        }
+        let phase = self.phase;
+        for i in 0..4 {
+            let d = frac(phase - centres[i] + 0.5) - 0.5;
+            if libm::fabsf(d) < 0.5 * widths[i] {
+                let s = smoothstep(d / widths[i] + 0.5);
+                let a = targets[i];
+                let b = targets[(i + 1) % 4];
+                return a + (b - a) * s - unshifted;
+            }
+        }
+        for i in 0..4 {
+            let prev = centres[(i + 3) % 4];
+            if frac(phase - prev) < frac(centres[i] - prev) {
+                return targets[i] - unshifted;
+            }
+        }
+        targets[0] - unshifted
+    }
+
+    /// Posture, IK, servo mapping, FK, COM and stability for the current state.
+    fn output(&mut self, error: Option<CommandError>) -> TickOutput {
+        let cfg = self.config;
+        let posture = &cfg.posture;
+        let s = &self.steering;
+        let mut feet = [FootState {
+            position_m: Vector3::zeros(),
+            target_m: Vector3::zeros(),
+            target_in_footprint_m: Vector3::zeros(),
+            phase: 0.0,
+            stance: true,
+            reachable: true,
+        }; 4];
+        let mut joints = [[JointCommand::default(); 3]; 4];
+        let mut legs = [LegPoints {
+            coax: Vector3::zeros(),
+            femur: Vector3::zeros(),
+            tibia: Vector3::zeros(),
+            foot: Vector3::zeros(),
+        }; 4];
+        let walking = matches!(self.state, BodyState::Walking | BodyState::Stopping);
+        let servo_driven = matches!(self.state, BodyState::Home | BodyState::Moving);
+
+        let (translation, rotation) = if servo_driven {
+            let deg = match &self.timed_move {
+                Some(m) => m.now_deg(),
+                None => self.home_deg(),
+            };
+            self.servo_deg = deg;
+            for leg in LegId::ALL {
+                let i = leg.index();
+                for joint in Joint::ALL {
+                    let cmd = cfg
+                        .servo(leg, joint)
+                        .command_degrees(deg[i][joint.index()]);
+                    joints[i][joint.index()] = cmd;
+                    self.angles[i].set(joint, cmd.angle_rad);
+                }
+                legs[i] = leg::forward_kinematics(&cfg.geometry, leg, &self.angles[i]);
+            }
+            // The feet rest on the ground: the lowest one defines it.
+            let lowest = legs.iter().map(|l| l.foot.z).fold(0.0f32, f32::min);
+            (Vector3::new(0.0, 0.0, -lowest), UnitQuaternion::identity())
+        } else {
+            let height = cfg.stand.height_m + s.height * posture.height_m;
+            let translation = Vector3::new(
+                s.shift_x * posture.shift_m + self.shift.x,
+                s.shift_y * posture.shift_m + self.shift.y,
+                height,
+            );
+            let rotation = UnitQuaternion::from_euler_angles(
+                s.roll * posture.roll_rad,
+                s.pitch * posture.pitch_rad,
+                s.yaw * posture.yaw_rad,
+            );
+            let offsets = self.gait.offsets();
+            for leg in LegId::ALL {
+                let i = leg.index();
+                let target_fp = self.feet[i].position;
+                let target = rotation.inverse_transform_vector(&(target_fp - translation));
+                let solved = leg::inverse_kinematics(&cfg.geometry, leg, &target);
+                let reachable = solved.is_ok();
+                if let Ok(a) = solved {
+                    self.angles[i] = a;
+                }
+                for joint in Joint::ALL {
+                    let cmd = cfg.servo(leg, joint).command(self.angles[i].get(joint));
+                    joints[i][joint.index()] = cmd;
+                    self.servo_deg[i][joint.index()] =
+                        cfg.servo(leg, joint).degrees_from_angle(cmd.angle_rad);
+                }
+                let commanded = JointAngles {
+                    coax: joints[i][0].angle_rad,
+                    femur: joints[i][1].angle_rad,
+                    tibia: joints[i][2].angle_rad,
+                };
+                legs[i] = leg::forward_kinematics(&cfg.geometry, leg, &commanded);
+                let phase = if walking {
+                    frac(self.phase + offsets[i])
+                } else {
+                    0.0
+                };
+                feet[i].target_m = target;
+                feet[i].target_in_footprint_m = target_fp;
+                feet[i].phase = phase;
+                feet[i].stance = !walking || phase <= cfg.gait.stance_fraction;
+                feet[i].reachable = reachable;
+            }
+            (translation, rotation)
+        };
+
+        let footprint_from_body = Isometry3::from_parts(Translation3::from(translation), rotation);
+        let mut stance_points = [Vector2::zeros(); 4];
+        let mut n = 0;
+        for (i, foot) in feet.iter_mut().enumerate() {
+            foot.position_m = legs[i].foot;
+            if servo_driven {
+                foot.target_m = legs[i].foot;
+                foot.target_in_footprint_m =
+                    footprint_from_body.transform_point(&legs[i].foot.into()).coords;
+            }
+            if foot.stance {
+                let p = footprint_from_body.transform_point(&legs[i].foot.into());
+                stance_points[n] = p.coords.xy();
+                n += 1;
+            }
+        }
+        let support = SupportPolygon::hull(&stance_points[..n]);
+        let com_m = center_of_mass(&cfg.mass, &legs);
+        let com_ground_m = footprint_from_body
+            .transform_point(&com_m.into())
+            .coords
+            .xy();
+        let stability_margin_m = if n == 0 {
+            -legs
+                .iter()
+                .map(|l| {
+                    let p = footprint_from_body.transform_point(&l.foot.into());
+                    (p.coords.xy() - com_ground_m).norm()
+                })
+                .fold(f32::MAX, f32::min)
+        } else {
+            support.margin(&com_ground_m)
+        };
+        let (p, yaw) = self.odometry;
+        let world_from_footprint = Isometry3::from_parts(
+            Translation3::new(p.x, p.y, 0.0),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
+        );
+        TickOutput {
+            tick: self.tick,
+            state: self.state,
+            gait: self.gait,
+            phase: self.phase,
+            steering: self.steering,
+            joints,
+            legs,
+            feet,
+            com_m,
+            com_ground_m,
+            support,
+            stability_margin_m,
+            compensation_m: self.shift,
+            world_from_body: world_from_footprint * footprint_from_body,
+            world_from_footprint,
+            ground_speed_mps: 0.0,
+            yaw_rate_rps: 0.0,
+            error,
+        }
+    }
+}

@@ -1,0 +1,225 @@
+//! Centre of mass, support polygon, static stability margin and COM compensation.
+//!
+//! The COM (seed §2.6, with the seed's defects fixed) is the mass-weighted mean of the body's own
+//! COM and the midpoints of every leg segment, in the body frame, from the same forward
+//! kinematics that draws the legs. The support polygon is the convex hull of the feet in stance
+//! (any gait, any number of feet); the static stability margin is the signed distance from the
+//! COM's ground projection to the polygon's nearest edge: positive inside, negative outside.
+
+use crate::config::MassModel;
+use crate::leg::LegPoints;
+use nalgebra::{Vector2, Vector3};
+
+/// The support polygon: the convex hull of the feet in stance, counter-clockwise, ground plane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SupportPolygon {
+    points: [Vector2<f32>; 4],
+    len: usize,
+}
+
+impl SupportPolygon {
+    /// The convex hull of the given ground points (at most four are used).
+    pub fn hull(points: &[Vector2<f32>]) -> SupportPolygon {
+        let mut p = [Vector2::zeros(); 4];
+        let mut n = 0;
+        for (slot, q) in p.iter_mut().zip(points) {
+            *slot = *q;
+            n += 1;
+        }
+        let sorted = &mut p[..n];
+        sorted.sort_unstable_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+        if n < 3 {
+            return SupportPolygon { points: p, len: n };
+        }
+        // Andrew's monotone chain on at most four points: the lower chain, then the upper one.
+        let mut hull = [Vector2::zeros(); 8];
+        let mut k = 0usize;
+        for pass in 0..2 {
+            let start = k;
+            for i in 0..n {
+                let q = if pass == 0 { p[i] } else { p[n - 1 - i] };
+                while k >= start + 2 && cross(&hull[k - 2], &hull[k - 1], &q) <= 0.0 {
+                    k -= 1;
+                }
+                hull[k] = q;
+                k += 1;
+            }
+            k = k.saturating_sub(1); // each chain's last point starts the other
+        }
+        let len = k.min(4);
+        let mut points = [Vector2::zeros(); 4];
+        for (slot, q) in points.iter_mut().zip(&hull[..len]) {
+            *slot = *q;
+        }
+        SupportPolygon { points, len }
+    }
+
+    /// The polygon's corners, counter-clockwise (fewer than three when fewer feet are down).
+    pub fn points(&self) -> &[Vector2<f32>] {
+        &self.points[..self.len.min(4)]
+    }
+
+    /// Signed distance from `p` to the polygon's nearest edge: positive inside. With fewer than
+    /// three corners the polygon has no inside: the result is minus the distance to the segment
+    /// or point; with none it is `f32::MIN`.
+    pub fn margin(&self, p: &Vector2<f32>) -> f32 {
+        match self.points() {
+            [] => f32::MIN,
+            [a] => -(p - a).norm(),
+            [a, b] => -distance_to_segment(p, a, b),
+            corners => {
+                let mut best = f32::MAX;
+                for (i, a) in corners.iter().enumerate() {
+                    let b = &corners[(i + 1) % corners.len()];
+                    let edge = b - a;
+                    let length = edge.norm();
+                    if length > 0.0 {
+                        best = best.min(edge.perp(&(p - a)) / length);
+                    }
+                }
+                best
+            }
+        }
+    }
+}
+
+fn cross(o: &Vector2<f32>, a: &Vector2<f32>, b: &Vector2<f32>) -> f32 {
+    (a - o).perp(&(b - o))
+}
+
+fn distance_to_segment(p: &Vector2<f32>, a: &Vector2<f32>, b: &Vector2<f32>) -> f32 {
+    (p - closest_on_segment(p, a, b)).norm()
+}
+
+fn closest_on_segment(p: &Vector2<f32>, a: &Vector2<f32>, b: &Vector2<f32>) -> Vector2<f32> {
+    let ab = b - a;
+    let l2 = ab.norm_squared();
+    if l2 <= 0.0 {
+        return *a;
+    }
+    a + ab * ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
+}
+
+/// The COM of the robot in the body frame, from the legs' joint points.
+pub fn center_of_mass(mass: &MassModel, legs: &[LegPoints; 4]) -> Vector3<f32> {
+    let body = Vector3::from(mass.body_com_m);
+    let mut sum = body * mass.body_kg;
+    for leg in legs {
+        sum += (leg.coax + leg.femur) * (0.5 * mass.coax_kg);
+        sum += (leg.femur + leg.tibia) * (0.5 * mass.femur_kg);
+        sum += (leg.tibia + leg.foot) * (0.5 * mass.tibia_kg);
+    }
+    let total = mass.total_kg();
+    if total > 0.0 { sum / total } else { body }
+}
+
+/// How much of a horizontal body shift reaches the COM relative to the feet on the ground.
+///
+/// When the body moves by `s` over fixed feet, the body and coax links move by `s`; the femur's
+/// midpoint by about ¾·s and the tibia's by about ¼·s. Compensation divides by this gain.
+pub fn shift_gain(mass: &MassModel) -> f32 {
+    let total = mass.total_kg();
+    if total <= 0.0 {
+        return 1.0;
+    }
+    let moving = mass.body_kg + 4.0 * (mass.coax_kg + 0.75 * mass.femur_kg + 0.25 * mass.tibia_kg);
+    (moving / total).clamp(0.1, 1.0)
+}
+
+/// The point of triangle `t` inset by `inset` that lies closest to `p`; the incentre when the
+/// triangle is too small for the inset.
+pub fn closest_safe_point(t: &[Vector2<f32>; 3], inset: f32, p: &Vector2<f32>) -> Vector2<f32> {
+    let [a, b, c] = t;
+    let (la, lb, lc) = ((b - c).norm(), (c - a).norm(), (a - b).norm());
+    let perimeter = la + lb + lc;
+    if perimeter <= 0.0 {
+        return *a;
+    }
+    let incentre = (a * la + b * lb + c * lc) / perimeter;
+    let area2 = libm::fabsf((b - a).perp(&(c - a)));
+    let inradius = area2 / perimeter;
+    if inradius <= inset {
+        return incentre;
+    }
+    let k = (inradius - inset) / inradius;
+    let shrink = |v: &Vector2<f32>| incentre + (v - incentre) * k;
+    let (a, b, c) = (shrink(a), shrink(b), shrink(c));
+    // Inside (either orientation)?
+    let d1 = (b - a).perp(&(p - a));
+    let d2 = (c - b).perp(&(p - b));
+    let d3 = (a - c).perp(&(p - c));
+    let has_neg = d1 < 0.0 || d2 < 0.0 || d3 < 0.0;
+    let has_pos = d1 > 0.0 || d2 > 0.0 || d3 > 0.0;
+    if !(has_neg && has_pos) {
+        return *p;
+    }
+    let mut best = closest_on_segment(p, &a, &b);
+    for q in [closest_on_segment(p, &b, &c), closest_on_segment(p, &c, &a)] {
+        if (q - p).norm_squared() < (best - p).norm_squared() {
+            best = q;
+        }
+    }
+    best
+}
+
+/// 3t² − 2t³ on `[0, 1]`: continuous position and velocity at both ends.
+pub fn smoothstep(t: f32) -> f32 {
+    let t = t.clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v(x: f32, y: f32) -> Vector2<f32> {
+        Vector2::new(x, y)
+    }
+
+    #[test]
+    fn margin_of_a_square() {
+        let sq = SupportPolygon::hull(&[v(1.0, 1.0), v(-1.0, 1.0), v(-1.0, -1.0), v(1.0, -1.0)]);
+        assert_eq!(sq.points().len(), 4);
+        assert!((sq.margin(&v(0.0, 0.0)) - 1.0).abs() < 1e-6);
+        assert!((sq.margin(&v(0.5, 0.0)) - 0.5).abs() < 1e-6);
+        assert!((sq.margin(&v(2.0, 0.0)) + 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn margin_of_a_triangle_in_any_input_order() {
+        let t = SupportPolygon::hull(&[v(0.0, 0.0), v(0.0, 2.0), v(2.0, 0.0)]);
+        assert_eq!(t.points().len(), 3);
+        assert!((t.margin(&v(0.5, 0.5)) - 0.5).abs() < 1e-6);
+        assert!(t.margin(&v(1.5, 1.5)) < 0.0);
+    }
+
+    #[test]
+    fn degenerate_polygons_have_negative_margins() {
+        let two = SupportPolygon::hull(&[v(1.0, 1.0), v(-1.0, -1.0)]);
+        assert_eq!(two.margin(&v(0.0, 0.0)), 0.0);
+        assert!((two.margin(&v(1.0, -1.0)) + 2f32.sqrt()).abs() < 1e-6);
+        let one = SupportPolygon::hull(&[v(0.0, 0.0)]);
+        assert!((one.margin(&v(0.0, 3.0)) + 3.0).abs() < 1e-6);
+        assert_eq!(SupportPolygon::hull(&[]).margin(&v(0.0, 0.0)), f32::MIN);
+        let line = SupportPolygon::hull(&[v(0.0, 0.0), v(1.0, 0.0), v(2.0, 0.0)]);
+        assert!(line.margin(&v(1.0, 0.5)) <= 0.0);
+    }
+
+    #[test]
+    fn safe_point_keeps_the_inset() {
+        let t = [v(0.0, 0.0), v(0.3, 0.0), v(0.0, 0.3)];
+        let poly = SupportPolygon::hull(&t);
+        for p in [v(-1.0, -1.0), v(0.05, 0.05), v(1.0, 1.0), v(0.15, -0.2)] {
+            let q = closest_safe_point(&t, 0.02, &p);
+            assert!(poly.margin(&q) >= 0.02 - 1e-5, "{p:?} -> {q:?}");
+        }
+        assert_eq!(closest_safe_point(&t, 0.02, &v(0.05, 0.05)), v(0.05, 0.05));
+    }
+
+    #[test]
+    fn smoothstep_ends() {
+        assert_eq!(smoothstep(0.0), 0.0);
+        assert_eq!(smoothstep(1.0), 1.0);
+        assert_eq!(smoothstep(0.5), 0.5);
+    }
+}

@@ -1,0 +1,1 @@
+//! Shared fixtures of the workspace tests: the seed's reference data and small helpers.
