@@ -24,7 +24,7 @@ use crate::gait::{Gait, StepMotion, frac, swing_point};
 use crate::leg::{self, Joint, JointAngles, LegId, LegPoints};
 use crate::servo::{JointCommand, TimedMove};
 use crate::stability::{
-    SupportPolygon, center_of_mass, closest_safe_point, shift_gain, smoothstep,
+    SupportPolygon, center_of_mass, closest_on_segment, closest_safe_point, shift_gain, smoothstep,
 };
 use crate::steering::{Steering, SteeringError, step_motion};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
@@ -605,40 +605,49 @@ impl Body {
         let swing = 1.0 - stance;
         let inset = self.config.gait.stability_margin_m + MARGIN_BUFFER_M;
         let ground = self.feet.map(|f| f.position.xy());
-        let targets = seq.map(|(lifted, _)| {
+        // The support triangle while seq[i] swings, and the COM target inside it.
+        let triangles = seq.map(|(lifted, _)| {
             let mut tri = [Vector2::zeros(); 3];
-            let mut k = 0;
-            for leg in LegId::ALL {
-                if leg != lifted && k < 3 {
-                    tri[k] = ground[leg.index()];
-                    k += 1;
-                }
+            for (slot, leg) in tri
+                .iter_mut()
+                .zip(LegId::ALL.iter().filter(|leg| **leg != lifted))
+            {
+                *slot = ground[leg.index()];
             }
-            closest_safe_point(&tri, inset, unshifted)
+            tri
         });
-        // Hand-over i goes from the triangle of seq[i]'s swing to that of seq[i + 1].
-        let mut centres = [0.0f32; 4];
-        let mut widths = [0.0f32; 4];
-        for i in 0..4 {
-            let start = seq[i].1;
-            let next = seq[(i + 1) % 4].1;
-            let gap = (frac(next - start) - swing).max(0.0);
-            centres[i] = frac(start + swing + 0.5 * gap);
-            widths[i] = gap.max(MIN_TRANSITION);
-        }
+        let targets = triangles.map(|tri| closest_safe_point(&tri, inset, unshifted));
         let phase = self.phase;
         for i in 0..4 {
-            let d = frac(phase - centres[i] + 0.5) - 0.5;
-            if libm::fabsf(d) < 0.5 * widths[i] {
-                let s = smoothstep(d / widths[i] + 0.5);
-                let a = targets[i];
-                let b = targets[(i + 1) % 4];
-                return a + (b - a) * s - unshifted;
+            let j = (i + 1) % 4;
+            let start = seq[i].1;
+            let gap = (frac(seq[j].1 - start) - swing).max(0.0);
+            let centre = frac(start + swing + 0.5 * gap);
+            let width = gap.max(MIN_TRANSITION);
+            let d = frac(phase - centre + 0.5) - 0.5;
+            if libm::fabsf(d) < 0.5 * width {
+                let s = d / width + 0.5;
+                let (a, b) = (targets[i], targets[j]);
+                if width <= gap {
+                    // All four feet are down throughout: straight across the quadrilateral.
+                    return a + (b - a) * smoothstep(s) - unshifted;
+                }
+                // The transition reaches into the swings: pass through a point that both
+                // triangles hold, at the hand-over itself.
+                let via = handover_point(&ground, seq[i].0, seq[j].0, inset, &((a + b) * 0.5));
+                return if s < 0.5 {
+                    a + (via - a) * smoothstep(2.0 * s)
+                } else {
+                    via + (b - via) * smoothstep(2.0 * s - 1.0)
+                } - unshifted;
             }
         }
+        // Between transitions: hold the target of the swing whose zone this is.
         for i in 0..4 {
-            let prev = centres[(i + 3) % 4];
-            if frac(phase - prev) < frac(centres[i] - prev) {
+            let start = seq[i].1;
+            let prev = seq[(i + 3) % 4].1;
+            let lead = 0.5 * (frac(start - prev) - swing).max(0.0);
+            if frac(phase - (start - lead)) < swing + lead + 1e-6 {
                 return targets[i] - unshifted;
             }
         }
@@ -795,4 +804,42 @@ impl Body {
             error,
         }
     }
+}
+
+/// A point in both support triangles of a hand-over from `from`'s swing to `to`'s, closest to
+/// `near`: on the diagonal the two triangles share when `from` and `to` are diagonal to each
+/// other, else inside the triangle of the two shared feet and the diagonals' crossing.
+fn handover_point(
+    ground: &[Vector2<f32>; 4],
+    from: LegId,
+    to: LegId,
+    inset: f32,
+    near: &Vector2<f32>,
+) -> Vector2<f32> {
+    let mut shared = [Vector2::zeros(); 2];
+    for (slot, leg) in shared
+        .iter_mut()
+        .zip(LegId::ALL.iter().filter(|leg| **leg != from && **leg != to))
+    {
+        *slot = ground[leg.index()];
+    }
+    let [a, b] = shared;
+    // c stays down while `from` swings; d stays down while `to` swings.
+    let c = ground[to.index()];
+    let d = ground[from.index()];
+    let ab = b - a;
+    let side_c = ab.perp(&(c - a));
+    let side_d = ab.perp(&(d - a));
+    if side_c * side_d <= 0.0 {
+        return closest_on_segment(near, &a, &b);
+    }
+    // The crossing of a–c and b–d.
+    let (r, q) = (c - a, d - b);
+    let denom = r.perp(&q);
+    if libm::fabsf(denom) < 1e-9 {
+        return closest_on_segment(near, &a, &b);
+    }
+    let t = (b - a).perp(&q) / denom;
+    let x = a + r * t;
+    closest_safe_point(&[a, b, x], inset, near)
 }

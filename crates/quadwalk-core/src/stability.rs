@@ -91,7 +91,8 @@ fn distance_to_segment(p: &Vector2<f32>, a: &Vector2<f32>, b: &Vector2<f32>) -> 
     (p - closest_on_segment(p, a, b)).norm()
 }
 
-fn closest_on_segment(p: &Vector2<f32>, a: &Vector2<f32>, b: &Vector2<f32>) -> Vector2<f32> {
+/// The point of segment `a`–`b` closest to `p`.
+pub fn closest_on_segment(p: &Vector2<f32>, a: &Vector2<f32>, b: &Vector2<f32>) -> Vector2<f32> {
     let ab = b - a;
     let l2 = ab.norm_squared();
     if l2 <= 0.0 {
