@@ -1,0 +1,1 @@
+//! quadwalk-log (being written).

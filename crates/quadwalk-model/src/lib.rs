@@ -1,0 +1,1 @@
+//! quadwalk-model (being written).
