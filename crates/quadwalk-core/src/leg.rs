@@ -274,6 +274,52 @@ pub fn forward_kinematics(geometry: &Geometry, leg: LegId, angles: &JointAngles)
     }
 }
 
+/// The names of one leg's links in URDF and `/tf`, from the body outward:
+/// `{leg}_coax_link`, `{leg}_femur_link`, `{leg}_tibia_link`, `{leg}_foot`.
+pub const fn link_names(leg: LegId) -> [&'static str; 4] {
+    const NAMES: [[&str; 4]; 4] = [
+        ["lf_coax_link", "lf_femur_link", "lf_tibia_link", "lf_foot"],
+        ["rf_coax_link", "rf_femur_link", "rf_tibia_link", "rf_foot"],
+        ["lr_coax_link", "lr_femur_link", "lr_tibia_link", "lr_foot"],
+        ["rr_coax_link", "rr_femur_link", "rr_tibia_link", "rr_foot"],
+    ];
+    NAMES[leg.index()]
+}
+
+/// Each of `leg`'s links relative to its parent (`base_link`, then the previous link), the URDF
+/// kinematic chain: the coax joint at the coax axis point rotating about x, the femur joint
+/// `side·coax_m` outward rotating about y, the tibia joint `femur_m` below it rotating about y,
+/// and the foot fixed `tibia_m` below the tibia joint. Right legs use the same axes; only the
+/// outward offset changes sign. Composing them gives [`forward_kinematics`].
+pub fn link_transforms(
+    geometry: &Geometry,
+    leg: LegId,
+    angles: &JointAngles,
+) -> [nalgebra::Isometry3<f32>; 4] {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    let l = &geometry.leg;
+    let x = Vector3::x_axis();
+    let y = Vector3::y_axis();
+    let joint = |origin: Vector3<f32>, rotation: UnitQuaternion<f32>| {
+        Isometry3::from_parts(Translation3::from(origin), rotation)
+    };
+    [
+        joint(
+            leg.coax_in_body(geometry),
+            UnitQuaternion::from_axis_angle(&x, angles.coax),
+        ),
+        joint(
+            Vector3::new(0.0, leg.side() * l.coax_m, 0.0),
+            UnitQuaternion::from_axis_angle(&y, angles.femur),
+        ),
+        joint(
+            Vector3::new(0.0, 0.0, -l.femur_m),
+            UnitQuaternion::from_axis_angle(&y, angles.tibia),
+        ),
+        joint(Vector3::new(0.0, 0.0, -l.tibia_m), UnitQuaternion::identity()),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -352,6 +398,24 @@ mod tests {
         assert_eq!(inverse_kinematics(&G, leg, &far), Err(IkError::OutOfReach));
         let nan = Vector3::new(f32::NAN, 0.0, 0.0);
         assert_eq!(inverse_kinematics(&G, leg, &nan), Err(IkError::NotFinite));
+    }
+
+    #[test]
+    fn link_chain_equals_forward_kinematics() {
+        for leg in LegId::ALL {
+            let a = JointAngles {
+                coax: 0.3,
+                femur: -0.4,
+                tibia: -1.1,
+            };
+            let fk = forward_kinematics(&G, leg, &a);
+            let [c, f, t, foot] = link_transforms(&G, leg, &a);
+            let origin = nalgebra::Point3::origin();
+            let chain = [c, c * f, c * f * t, c * f * t * foot];
+            for (pose, expected) in chain.iter().zip([fk.coax, fk.femur, fk.tibia, fk.foot]) {
+                assert!((pose.transform_point(&origin).coords - expected).norm() < 1e-6);
+            }
+        }
     }
 
     #[test]

@@ -1,0 +1,1 @@
+//! quadwalk-config (being written).
