@@ -1,0 +1,2 @@
+//! quadwalk-robot (being written).
+#![no_std]
