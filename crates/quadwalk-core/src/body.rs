@@ -230,6 +230,8 @@ pub struct Body {
     command: Command,
     steering: Steering,
     gait: Gait,
+    /// The swing order when COM compensation applies to `gait`.
+    sequence: Option<[(LegId, f32); 4]>,
     state: BodyState,
     timed_move: Option<TimedMove>,
     move_ends_home: bool,
@@ -266,6 +268,7 @@ impl Body {
             command: Command::STAND,
             steering: Steering::STAND,
             gait: Gait::Walk,
+            sequence: None,
             state: BodyState::Standing,
             timed_move: None,
             move_ends_home: false,
@@ -286,6 +289,7 @@ impl Body {
             odometry: (Vector2::zeros(), 0.0),
             tick: 0,
         };
+        body.set_gait(Gait::Walk);
         body.angles = body.standing_angles()?;
         for leg in LegId::ALL {
             for joint in Joint::ALL {
@@ -331,11 +335,9 @@ impl Body {
         for leg in LegId::ALL {
             let n = self.neutral[leg.index()];
             let foot = Vector3::new(n.x, n.y, -self.config.stand.height_m);
-            out[leg.index()] = leg::inverse_kinematics(&self.config.geometry, leg, &foot)
-                .map_err(|_| {
-                    crate::config::ConfigError::OutOfRange(
-                        crate::config::ConfigField::StandHeight,
-                    )
+            out[leg.index()] =
+                leg::inverse_kinematics(&self.config.geometry, leg, &foot).map_err(|_| {
+                    crate::config::ConfigError::OutOfRange(crate::config::ConfigField::StandHeight)
                 })?;
         }
         Ok(out)
@@ -358,12 +360,13 @@ impl Body {
         })
     }
 
-    fn compensating(&self) -> Option<[(LegId, f32); 4]> {
-        if self.config.gait.com_compensation {
-            self.gait.swing_sequence(self.config.gait.stance_fraction)
+    fn set_gait(&mut self, gait: Gait) {
+        self.gait = gait;
+        self.sequence = if self.config.gait.com_compensation {
+            gait.swing_sequence(self.config.gait.stance_fraction)
         } else {
             None
-        }
+        };
     }
 
     /// Advances the body by `dt` seconds under `command` and returns every joint command.
@@ -407,7 +410,8 @@ impl Body {
                 ..Steering::STAND
             };
         }
-        self.steering.slew_toward(&target, dt, gait_cfg.max_speed_mps);
+        self.steering
+            .slew_toward(&target, dt, gait_cfg.max_speed_mps);
         let motion_inputs =
             self.steering.forward != 0.0 || self.steering.left != 0.0 || self.steering.turn != 0.0;
 
@@ -434,7 +438,7 @@ impl Body {
             }
             BodyState::Standing => {
                 if command.gait != self.gait {
-                    self.gait = command.gait;
+                    self.set_gait(command.gait);
                 }
                 if command.mode == Mode::Home {
                     self.begin_move(self.home_deg(), true);
@@ -445,7 +449,7 @@ impl Body {
                     }
                     self.blend_from = self.shift;
                     self.blend_elapsed_s = 0.0;
-                    self.state = if self.compensating().is_some() {
+                    self.state = if self.sequence.is_some() {
                         BodyState::Starting
                     } else {
                         BodyState::Walking
@@ -497,10 +501,23 @@ impl Body {
             yaw_rate_rps = motion.rotation_rad / stance_s;
         }
 
-        // COM compensation.
+        // COM compensation (no time step, no change: the estimate below feeds back on itself).
+        if dt > 0.0 {
+            self.shift = self.compensation_shift(dt);
+        }
+
+        let mut out = self.output(error);
+        out.ground_speed_mps = ground_speed_mps;
+        out.yaw_rate_rps = yaw_rate_rps;
+        self.com_ground = out.com_ground_m;
+        out
+    }
+
+    /// The body shift of the COM compensation for this tick.
+    fn compensation_shift(&mut self, dt: f32) -> Vector2<f32> {
         let gain = shift_gain(&self.config.mass);
         let unshifted_com = self.com_ground - self.shift * gain;
-        let planned = match self.compensating() {
+        let planned = match self.sequence {
             Some(seq)
                 if matches!(
                     self.state,
@@ -511,7 +528,7 @@ impl Body {
             }
             _ => Vector2::zeros(),
         };
-        self.shift = match self.state {
+        match self.state {
             BodyState::Walking | BodyState::Stopping => planned,
             BodyState::Starting => {
                 let s = smoothstep(self.blend_elapsed_s / SHIFT_TIME_S);
@@ -522,13 +539,7 @@ impl Body {
                 self.blend_from * (1.0 - smoothstep(self.blend_elapsed_s / SHIFT_TIME_S))
             }
             BodyState::Home | BodyState::Moving => Vector2::zeros(),
-        };
-
-        let mut out = self.output(error);
-        out.ground_speed_mps = ground_speed_mps;
-        out.yaw_rate_rps = yaw_rate_rps;
-        self.com_ground = out.com_ground_m;
-        out
+        }
     }
 
     fn begin_move(&mut self, to: [[f32; 3]; 4], ends_home: bool) {
@@ -562,6 +573,9 @@ impl Body {
     fn advance_feet(&mut self, motion: &StepMotion, dphase: f32) {
         let stance = self.config.gait.stance_fraction;
         let offsets = self.gait.offsets();
+        // One rigid motion for every stance foot this tick, one for every touchdown point.
+        let tick_move = motion.rigid(-dphase / stance);
+        let touchdown_move = motion.rigid(0.5);
         for leg in LegId::ALL {
             let i = leg.index();
             let neutral = self.neutral[i];
@@ -573,14 +587,15 @@ impl Body {
             let foot = &mut self.feet[i];
             let p0 = frac(self.phase + offsets[i]);
             let p1 = p0 + dphase;
-            let touchdown = motion.ground_point(&neutral, 0.5);
+            let touchdown = touchdown_move.apply(&neutral);
             let ground = |p: &Vector3<f32>, fraction: f32| {
                 let q = motion.carry(&p.xy(), fraction);
                 Vector3::new(q.x, q.y, 0.0)
             };
             if p0 <= stance {
                 if p1 <= stance {
-                    foot.position = ground(&foot.position, dphase / stance);
+                    let q = tick_move.apply(&foot.position.xy());
+                    foot.position = Vector3::new(q.x, q.y, 0.0);
                 } else {
                     let lifted = ground(&foot.position, (stance - p0) / stance);
                     foot.liftoff = lifted.xy();
@@ -616,7 +631,7 @@ impl Body {
             }
             tri
         });
-        let targets = triangles.map(|tri| closest_safe_point(&tri, inset, unshifted));
+        let target = |i: usize| closest_safe_point(&triangles[i], inset, unshifted);
         let phase = self.phase;
         for i in 0..4 {
             let j = (i + 1) % 4;
@@ -627,7 +642,7 @@ impl Body {
             let d = frac(phase - centre + 0.5) - 0.5;
             if libm::fabsf(d) < 0.5 * width {
                 let s = d / width + 0.5;
-                let (a, b) = (targets[i], targets[j]);
+                let (a, b) = (target(i), target(j));
                 if width <= gap {
                     // All four feet are down throughout: straight across the quadrilateral.
                     return a + (b - a) * smoothstep(s) - unshifted;
@@ -648,15 +663,15 @@ impl Body {
             let prev = seq[(i + 3) % 4].1;
             let lead = 0.5 * (frac(start - prev) - swing).max(0.0);
             if frac(phase - (start - lead)) < swing + lead + 1e-6 {
-                return targets[i] - unshifted;
+                return target(i) - unshifted;
             }
         }
-        targets[0] - unshifted
+        target(0) - unshifted
     }
 
     /// Posture, IK, servo mapping, FK, COM and stability for the current state.
     fn output(&mut self, error: Option<CommandError>) -> TickOutput {
-        let cfg = self.config;
+        let cfg = &self.config;
         let posture = &cfg.posture;
         let s = &self.steering;
         let mut feet = [FootState {
@@ -686,9 +701,7 @@ impl Body {
             for leg in LegId::ALL {
                 let i = leg.index();
                 for joint in Joint::ALL {
-                    let cmd = cfg
-                        .servo(leg, joint)
-                        .command_degrees(deg[i][joint.index()]);
+                    let cmd = cfg.servo(leg, joint).command_degrees(deg[i][joint.index()]);
                     joints[i][joint.index()] = cmd;
                     self.angles[i].set(joint, cmd.angle_rad);
                 }
@@ -704,11 +717,15 @@ impl Body {
                 s.shift_y * posture.shift_m + self.shift.y,
                 height,
             );
-            let rotation = UnitQuaternion::from_euler_angles(
-                s.roll * posture.roll_rad,
-                s.pitch * posture.pitch_rad,
-                s.yaw * posture.yaw_rad,
-            );
+            let rotation = if s.roll == 0.0 && s.pitch == 0.0 && s.yaw == 0.0 {
+                UnitQuaternion::identity()
+            } else {
+                UnitQuaternion::from_euler_angles(
+                    s.roll * posture.roll_rad,
+                    s.pitch * posture.pitch_rad,
+                    s.yaw * posture.yaw_rad,
+                )
+            };
             let offsets = self.gait.offsets();
             for leg in LegId::ALL {
                 let i = leg.index();
@@ -752,8 +769,9 @@ impl Body {
             foot.position_m = legs[i].foot;
             if servo_driven {
                 foot.target_m = legs[i].foot;
-                foot.target_in_footprint_m =
-                    footprint_from_body.transform_point(&legs[i].foot.into()).coords;
+                foot.target_in_footprint_m = footprint_from_body
+                    .transform_point(&legs[i].foot.into())
+                    .coords;
             }
             if foot.stance {
                 let p = footprint_from_body.transform_point(&legs[i].foot.into());
@@ -842,4 +860,169 @@ fn handover_point(
     let t = (b - a).perp(&q) / denom;
     let x = a + r * t;
     closest_safe_point(&[a, b, x], inset, near)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DT: f32 = 0.01;
+
+    fn walk(forward: f32, turn: f32) -> Command {
+        Command {
+            steering: Steering {
+                forward,
+                turn,
+                ..Steering::STAND
+            },
+            ..Command::STAND
+        }
+    }
+
+    fn run(body: &mut Body, command: &Command, ticks: usize) -> TickOutput {
+        let mut out = body.tick(DT, command);
+        for _ in 1..ticks {
+            out = body.tick(DT, command);
+        }
+        out
+    }
+
+    #[test]
+    fn a_new_body_stands_at_the_configured_height_unclamped() {
+        let mut body = Body::new(RobotConfig::SEED).unwrap();
+        let out = body.tick(DT, &Command::STAND);
+        assert_eq!(out.state, BodyState::Standing);
+        for (leg, foot) in LegId::ALL.iter().zip(&out.feet) {
+            assert!(foot.reachable && foot.stance);
+            assert!((foot.position_m.z + 0.170).abs() < 1e-5, "{leg:?}");
+        }
+        assert!(out.joints.iter().flatten().all(|j| !j.clamp.is_clamped()));
+        assert!(out.stability_margin_m > 0.05);
+    }
+
+    #[test]
+    fn an_invalid_command_is_reported_and_the_last_valid_one_kept() {
+        let mut body = Body::new(RobotConfig::SEED).unwrap();
+        run(&mut body, &walk(1.0, 0.0), 50);
+        let mut bad = walk(1.0, 0.0);
+        bad.steering.forward = 2.0;
+        let out = body.tick(DT, &bad);
+        assert!(matches!(out.error, Some(CommandError::Steering(_))));
+        assert_eq!(body.command(), &walk(1.0, 0.0));
+        assert_eq!(out.state, BodyState::Walking);
+    }
+
+    #[test]
+    fn an_invalid_time_step_does_not_advance_time() {
+        let mut body = Body::new(RobotConfig::SEED).unwrap();
+        let before = run(&mut body, &walk(1.0, 0.0), 60);
+        for dt in [f32::NAN, -0.01, 1.0, f32::INFINITY] {
+            let out = body.tick(dt, &walk(1.0, 0.0));
+            assert_eq!(out.error, Some(CommandError::TimeStep));
+            assert_eq!(out.phase, before.phase);
+            assert_eq!(out.feet, before.feet);
+        }
+    }
+
+    #[test]
+    fn walking_moves_the_body_forward_and_stopping_returns_every_foot_home() {
+        let mut body = Body::new(RobotConfig::SEED).unwrap();
+        let out = run(&mut body, &walk(1.0, 0.0), 300);
+        assert_eq!(out.state, BodyState::Walking);
+        assert!(out.world_from_footprint.translation.x > 0.2);
+        assert!(out.ground_speed_mps > 0.1);
+        let out = run(&mut body, &Command::STAND, 200);
+        assert_eq!(out.state, BodyState::Standing);
+        for (foot, n) in out.feet.iter().zip(&body.neutral) {
+            assert!((foot.target_in_footprint_m.xy() - n).norm() < 1e-6);
+            assert_eq!(foot.target_in_footprint_m.z, 0.0);
+        }
+    }
+
+    #[test]
+    fn a_gait_change_while_walking_passes_through_standing() {
+        let mut body = Body::new(RobotConfig::SEED).unwrap();
+        run(&mut body, &walk(1.0, 0.0), 100);
+        let trot = Command {
+            gait: Gait::Trot,
+            ..walk(1.0, 0.0)
+        };
+        let mut seen_standing = false;
+        for _ in 0..400 {
+            let out = body.tick(DT, &trot);
+            seen_standing |= out.state == BodyState::Standing;
+            if out.gait == Gait::Trot && out.state == BodyState::Walking {
+                assert!(seen_standing);
+                return;
+            }
+        }
+        panic!("never walked in trot");
+    }
+
+    #[test]
+    fn home_and_back_are_timed_moves() {
+        let mut body = Body::new(RobotConfig::SEED).unwrap();
+        let home = Command {
+            mode: Mode::Home,
+            ..Command::STAND
+        };
+        let out = body.tick(DT, &home);
+        assert_eq!(out.state, BodyState::Moving);
+        let out = run(&mut body, &home, 300);
+        assert_eq!(out.state, BodyState::Home);
+        for leg in LegId::ALL {
+            for joint in Joint::ALL {
+                let servo = body.config().servo(leg, joint);
+                assert!((out.joint(leg, joint).servo_deg - servo.home_deg).abs() < 1e-3);
+            }
+        }
+        let out = run(&mut body, &Command::STAND, 300);
+        assert_eq!(out.state, BodyState::Standing);
+        assert!(
+            out.feet
+                .iter()
+                .all(|f| (f.position_m.z + 0.170).abs() < 1e-4)
+        );
+    }
+
+    #[test]
+    fn a_body_booted_at_home_moves_to_the_walking_position_first() {
+        let mut body = Body::at_home(RobotConfig::SEED).unwrap();
+        assert_eq!(body.tick(DT, &home_command()).state, BodyState::Home);
+        assert_eq!(body.tick(DT, &Command::STAND).state, BodyState::Moving);
+        let out = run(&mut body, &walk(1.0, 0.0), 400);
+        assert_eq!(out.state, BodyState::Walking);
+    }
+
+    fn home_command() -> Command {
+        Command {
+            mode: Mode::Home,
+            ..Command::STAND
+        }
+    }
+
+    #[test]
+    fn posture_inputs_move_the_body_and_stay_reachable() {
+        let mut body = Body::new(RobotConfig::SEED).unwrap();
+        for (roll, pitch, yaw, height) in [(1.0, 1.0, 1.0, 1.0), (-1.0, -1.0, -1.0, -1.0)] {
+            let c = Command {
+                steering: Steering {
+                    roll,
+                    pitch,
+                    yaw,
+                    height,
+                    shift_x: roll,
+                    shift_y: pitch,
+                    ..Steering::STAND
+                },
+                ..Command::STAND
+            };
+            let out = run(&mut body, &c, 100);
+            assert!(out.feet.iter().all(|f| f.reachable));
+            assert!(out.joints.iter().flatten().all(|j| !j.clamp.is_clamped()));
+            let (r, p, y) = out.world_from_body.rotation.euler_angles();
+            assert!((r - 0.2 * roll).abs() < 1e-4 && (p - 0.2 * pitch).abs() < 1e-4);
+            assert!((y - 0.2 * yaw).abs() < 1e-4);
+        }
+    }
 }

@@ -10,7 +10,14 @@ use nalgebra::{Vector2, Vector3};
 
 /// The fractional part of `x`, in `[0, 1)`.
 pub(crate) fn frac(x: f32) -> f32 {
-    let f = x - libm::floorf(x);
+    // Phases are nearly always in [0, 2): skip the general floor there.
+    let f = if (0.0..1.0).contains(&x) {
+        x
+    } else if (1.0..2.0).contains(&x) {
+        x - 1.0
+    } else {
+        x - libm::floorf(x)
+    };
     if f >= 1.0 { 0.0 } else { f }
 }
 
@@ -146,31 +153,70 @@ impl StepMotion {
         }
     }
 
+    /// The rigid motion of the ground plane through stance parameter change `u` (in stances):
+    /// `u` of a stance's yaw about the turn centre, or `u` of its translation.
+    pub fn rigid(&self, u: f32) -> PlanarMove {
+        match self.center() {
+            None => PlanarMove {
+                pivot: Vector2::zeros(),
+                sin: 0.0,
+                cos: 1.0,
+                translation: self.translation_m * u,
+            },
+            Some(pivot) => {
+                let angle = u * self.rotation_rad;
+                PlanarMove {
+                    pivot,
+                    sin: libm::sinf(angle),
+                    cos: libm::cosf(angle),
+                    translation: Vector2::zeros(),
+                }
+            }
+        }
+    }
+
     /// Where a foot whose neutral (standing) point is `neutral` is at stance parameter `u`
     /// (+½ at touchdown, −½ at lift-off), ground plane, body frame.
     pub fn ground_point(&self, neutral: &Vector2<f32>, u: f32) -> Vector2<f32> {
-        match self.center() {
-            None => neutral + self.translation_m * u,
-            Some(c) => c + rotate(&(neutral - c), u * self.rotation_rad),
-        }
+        self.rigid(u).apply(neutral)
     }
 
     /// Moves a stance foot at `p` with the ground through `fraction` of a stance.
     pub fn carry(&self, p: &Vector2<f32>, fraction: f32) -> Vector2<f32> {
-        match self.center() {
-            None => p - self.translation_m * fraction,
-            Some(c) => c + rotate(&(p - c), -fraction * self.rotation_rad),
-        }
+        self.rigid(-fraction).apply(p)
     }
 
     /// The body's own displacement (in its frame at the start) and yaw through `fraction` of a
     /// stance: the inverse of [`StepMotion::carry`], used for odometry.
     pub fn body_motion(&self, fraction: f32) -> (Vector2<f32>, f32) {
-        let yaw = fraction * self.rotation_rad;
-        match self.center() {
-            None => (self.translation_m * fraction, 0.0),
-            Some(c) => (c - rotate(&c, yaw), yaw),
-        }
+        let yaw = if self.center().is_some() {
+            fraction * self.rotation_rad
+        } else {
+            0.0
+        };
+        (self.rigid(fraction).apply(&Vector2::zeros()), yaw)
+    }
+}
+
+/// A rigid motion of the ground plane: a rotation about `pivot` followed by a translation. Made
+/// by [`StepMotion::rigid`] once per tick and applied to every foot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlanarMove {
+    pivot: Vector2<f32>,
+    sin: f32,
+    cos: f32,
+    translation: Vector2<f32>,
+}
+
+impl PlanarMove {
+    /// The moved point.
+    pub fn apply(&self, p: &Vector2<f32>) -> Vector2<f32> {
+        let d = p - self.pivot;
+        let r = Vector2::new(
+            self.cos * d.x - self.sin * d.y,
+            self.sin * d.x + self.cos * d.y,
+        );
+        self.pivot + r + self.translation
     }
 }
 
@@ -201,12 +247,7 @@ fn bezier(t: f32, p0: f32, p1: f32, p2: f32, p3: f32) -> f32 {
 
 /// The swing foot at normalised swing time `t`, from lift-off point `from` to touchdown point
 /// `to` (ground plane), lifted by at most `height_m`.
-pub fn swing_point(
-    from: &Vector2<f32>,
-    to: &Vector2<f32>,
-    t: f32,
-    height_m: f32,
-) -> Vector3<f32> {
+pub fn swing_point(from: &Vector2<f32>, to: &Vector2<f32>, t: f32, height_m: f32) -> Vector3<f32> {
     let p = from + (to - from) * swing_progress(t);
     Vector3::new(p.x, p.y, height_m * swing_lift(t))
 }

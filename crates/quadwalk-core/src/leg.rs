@@ -235,9 +235,10 @@ fn solve_left(l: &LegGeometry, p: &Vector3<f32>) -> Result<JointAngles, IkError>
     if d2 <= 0.0 {
         return Err(IkError::InsideCoax);
     }
-    let h = libm::sqrtf(h2);
     let d = libm::sqrtf(d2); // the seed's Yz: femur axis to foot, projected on the leg plane
-    let coax = libm::atan2f(p.y, -p.z) + libm::acosf(l1 / h) - core::f32::consts::FRAC_PI_2;
+    // The seed's α1 = β + φ − 90° with tan β = py/−pz and cos φ = l1/h, as one atan2 of the
+    // angle-sum identities (h² cancels).
+    let coax = libm::atan2f(p.z * l1 + p.y * d, p.y * l1 - p.z * d);
     // Femur and tibia: the triangle femur axis – knee – foot in the leg plane.
     let reach2 = p.x * p.x + d * d;
     let reach = libm::sqrtf(reach2);
@@ -246,9 +247,12 @@ fn solve_left(l: &LegGeometry, p: &Vector3<f32>) -> Result<JointAngles, IkError>
     if !(-1.0..=1.0).contains(&cos_hip) || !(-1.0..=1.0).contains(&cos_knee) {
         return Err(IkError::OutOfReach);
     }
-    let line = libm::atan2f(p.x, d); // the seed's θ
-    let femur = libm::acosf(cos_hip) - line;
-    let tibia = libm::acosf(cos_knee) - core::f32::consts::PI;
+    let sin_hip = libm::sqrtf(1.0 - cos_hip * cos_hip);
+    let sin_knee = libm::sqrtf(1.0 - cos_knee * cos_knee);
+    // The seed's ω − θ, with tan θ = px/d (the foot line's lean), as one atan2.
+    let femur = libm::atan2f(sin_hip * d - cos_hip * p.x, cos_hip * d + sin_hip * p.x);
+    // The seed's α3 − 180°: the interior knee angle turned by half a turn.
+    let tibia = libm::atan2f(-sin_knee, -cos_knee);
     Ok(JointAngles { coax, femur, tibia })
 }
 
@@ -257,15 +261,16 @@ pub fn forward_kinematics(geometry: &Geometry, leg: LegId, angles: &JointAngles)
     let l = &geometry.leg;
     let a = angles.mirrored(leg);
     let (s1, c1) = (libm::sinf(a.coax), libm::cosf(a.coax));
-    // Direction of a segment pitched by `pitch` about y, after the coax rotation about x:
+    let (s2, c2) = (libm::sinf(a.femur), libm::cosf(a.femur));
+    let (s3, c3) = (libm::sinf(a.tibia), libm::cosf(a.tibia));
+    // The tibia's pitch is femur + tibia: sine and cosine by the angle-sum identities.
+    let (s23, c23) = (s2 * c3 + c2 * s3, c2 * c3 - s2 * s3);
+    // Direction of a segment pitched by (s, c) about y, after the coax rotation about x:
     // R_x(coax) · R_y(pitch) · (0, 0, −1).
-    let segment = |pitch: f32| {
-        let (s, c) = (libm::sinf(pitch), libm::cosf(pitch));
-        Vector3::new(-s, s1 * c, -c1 * c)
-    };
+    let segment = |s: f32, c: f32| Vector3::new(-s, s1 * c, -c1 * c);
     let femur = Vector3::new(0.0, l.coax_m * c1, l.coax_m * s1);
-    let tibia = femur + segment(a.femur) * l.femur_m;
-    let foot = tibia + segment(a.femur + a.tibia) * l.tibia_m;
+    let tibia = femur + segment(s2, c2) * l.femur_m;
+    let foot = tibia + segment(s23, c23) * l.tibia_m;
     LegPoints {
         coax: leg.coax_in_body(geometry),
         femur: from_leg_frame(geometry, leg, &femur),
@@ -316,7 +321,10 @@ pub fn link_transforms(
             Vector3::new(0.0, 0.0, -l.femur_m),
             UnitQuaternion::from_axis_angle(&y, angles.tibia),
         ),
-        joint(Vector3::new(0.0, 0.0, -l.tibia_m), UnitQuaternion::identity()),
+        joint(
+            Vector3::new(0.0, 0.0, -l.tibia_m),
+            UnitQuaternion::identity(),
+        ),
     ]
 }
 
@@ -390,10 +398,7 @@ mod tests {
     fn unreachable_targets_are_errors() {
         let leg = LegId::LeftFront;
         let coax = leg.coax_in_body(&G);
-        assert_eq!(
-            inverse_kinematics(&G, leg, &coax),
-            Err(IkError::InsideCoax)
-        );
+        assert_eq!(inverse_kinematics(&G, leg, &coax), Err(IkError::InsideCoax));
         let far = zero_pose_foot(&G, leg) - Vector3::new(0.0, 0.0, 0.01);
         assert_eq!(inverse_kinematics(&G, leg, &far), Err(IkError::OutOfReach));
         let nan = Vector3::new(f32::NAN, 0.0, 0.0);

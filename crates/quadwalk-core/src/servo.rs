@@ -247,7 +247,8 @@ impl ServoCalibration {
         } else {
             hi - (hi - lo) * fraction
         };
-        libm::roundf(ticks).clamp(0.0, 4095.0) as u16
+        // Round half up; ticks are never negative, and the clamp makes the cast exact.
+        (ticks.clamp(0.0, 4095.0) + 0.5) as u16
     }
 
     /// Servo degrees of the middle of the travel (the seed's `go_center`).
@@ -338,11 +339,12 @@ impl TimedMove {
     pub fn now_deg(&self) -> [[f32; 3]; 4] {
         let s = trapezoid(self.elapsed_s / self.duration_s, self.ramp);
         let mut out = self.to_deg;
-        for (o, (a, b)) in out
-            .iter_mut()
-            .flatten()
-            .zip(self.from_deg.iter().flatten().zip(self.to_deg.iter().flatten()))
-        {
+        for (o, (a, b)) in out.iter_mut().flatten().zip(
+            self.from_deg
+                .iter()
+                .flatten()
+                .zip(self.to_deg.iter().flatten()),
+        ) {
             *o = a + (b - a) * s;
         }
         out

@@ -233,10 +233,11 @@ pub fn step_motion(config: &RobotConfig, steering: &Steering, neutral_radius_m: 
             rotation_rad: 0.0,
         };
     }
-    let radius =
-        gait.max_turn_radius_m - libm::fabsf(turn) * (gait.max_turn_radius_m - gait.min_turn_radius_m);
+    let radius = gait.max_turn_radius_m
+        - libm::fabsf(turn) * (gait.max_turn_radius_m - gait.min_turn_radius_m);
     let arc = translation_m.norm() / radius;
-    let in_place = libm::fabsf(turn) * 0.5 * gait.stride_m / neutral_radius_m.max(1e-3) * (1.0 - speed);
+    let in_place =
+        libm::fabsf(turn) * 0.5 * gait.stride_m / neutral_radius_m.max(1e-3) * (1.0 - speed);
     StepMotion {
         translation_m,
         rotation_rad: libm::copysignf(arc.max(in_place), turn),
@@ -253,7 +254,16 @@ mod tests {
     fn seed_walk_direction_maps_as_designed() {
         let s = Steering::from_seed(0.2, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.16);
         assert_eq!(
-            (s.speed_mps, s.roll, s.turn, s.pitch, s.forward, s.height, s.left, s.ramp),
+            (
+                s.speed_mps,
+                s.roll,
+                s.turn,
+                s.pitch,
+                s.forward,
+                s.height,
+                s.left,
+                s.ramp
+            ),
             (0.2, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.16)
         );
     }
@@ -267,7 +277,10 @@ mod tests {
         assert_eq!(s.validate(0.4), Err(SteeringError::NotFinite(Input::Turn)));
         let mut s = Steering::STAND;
         s.speed_mps = 0.5;
-        assert_eq!(s.validate(0.4), Err(SteeringError::OutOfRange(Input::Speed)));
+        assert_eq!(
+            s.validate(0.4),
+            Err(SteeringError::OutOfRange(Input::Speed))
+        );
         s.speed_mps = 0.2;
         s.slew_per_s = 0.0;
         assert_eq!(s.validate(0.4), Err(SteeringError::OutOfRange(Input::Slew)));
