@@ -1,0 +1,413 @@
+//! The stages of `cargo xtask test`, in order, and the runner that times them.
+//!
+//! To add a check (QEMU Cortex-M7 run, firmware build + hex, offscreen render, `check_urdf`, log
+//! read-back): write one `fn name(ctx: &Ctx) -> Result<(), Error>` below, installing what it needs
+//! first with [`setup::ensure_apt`] / [`setup::ensure_python_venv`], and add one line to
+//! [`STAGES`].
+
+use std::ffi::OsString;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use crate::cmd::{Cmd, Error};
+use crate::setup;
+
+/// The Teensy 4.x target.
+pub const THUMB_TARGET: &str = "thumbv7em-none-eabihf";
+
+/// The `no_std` crates that must build for [`THUMB_TARGET`].
+pub const NO_STD_CRATES: &[&str] = &["quadwalk-core"];
+
+/// The rustup components the stages use.
+pub const RUST_COMPONENTS: &[&str] = &["rustfmt", "clippy"];
+
+/// The folder name, under the target directory, of the venv Python-based stages share.
+pub const VENV_DIR_NAME: &str = "xtask-venv";
+
+/// One step of `cargo xtask test`.
+pub struct Stage {
+    /// Short name, used in the failure message and the summary.
+    pub name: &'static str,
+    /// What the header shows: the command, or what the stage does.
+    pub title: &'static str,
+    pub run: fn(&Ctx) -> Result<(), Error>,
+}
+
+/// Every stage of `cargo xtask test`, in the order they run.
+pub const STAGES: &[Stage] = &[
+    Stage {
+        name: "setup",
+        title: "setup: Rust target thumbv7em-none-eabihf, rustfmt, clippy",
+        run: setup,
+    },
+    Stage {
+        name: "fmt",
+        title: "cargo fmt --all --check",
+        run: fmt,
+    },
+    Stage {
+        name: "clippy",
+        title: "cargo clippy --workspace --all-targets -- -D warnings",
+        run: clippy,
+    },
+    Stage {
+        name: "test",
+        title: "cargo test --workspace",
+        run: test,
+    },
+    Stage {
+        name: "no_std",
+        title: "no_std crates: cargo build --release --target thumbv7em-none-eabihf",
+        run: no_std,
+    },
+    Stage {
+        name: "doc",
+        title: "cargo doc --workspace --no-deps (RUSTDOCFLAGS=-D warnings)",
+        run: doc,
+    },
+];
+
+fn setup(ctx: &Ctx) -> Result<(), Error> {
+    setup::ensure_rust_target(ctx, THUMB_TARGET)?;
+    setup::ensure_rust_components(ctx, RUST_COMPONENTS)
+}
+
+fn fmt(ctx: &Ctx) -> Result<(), Error> {
+    ctx.cargo().args(["fmt", "--all", "--check"]).run()
+}
+
+fn clippy(ctx: &Ctx) -> Result<(), Error> {
+    ctx.cargo()
+        .args([
+            "clippy",
+            "--workspace",
+            "--all-targets",
+            "--",
+            "-D",
+            "warnings",
+        ])
+        .run()
+}
+
+fn test(ctx: &Ctx) -> Result<(), Error> {
+    ctx.cargo().args(["test", "--workspace"]).run()
+}
+
+/// One build per crate, so each is checked with its own features (no unification with a
+/// std-using sibling that would hide a missing `default-features = false`).
+fn no_std(ctx: &Ctx) -> Result<(), Error> {
+    for krate in NO_STD_CRATES {
+        ctx.cargo()
+            .args(["build", "--release", "--target", THUMB_TARGET, "-p", krate])
+            .run()?;
+    }
+    Ok(())
+}
+
+fn doc(ctx: &Ctx) -> Result<(), Error> {
+    let mut flags = std::env::var_os("RUSTDOCFLAGS").unwrap_or_default();
+    if !flags.is_empty() {
+        flags.push(" ");
+    }
+    flags.push("-D warnings");
+    ctx.cargo()
+        .env("RUSTDOCFLAGS", flags)
+        .args(["doc", "--workspace", "--no-deps"])
+        .run()
+}
+
+/// Where the stages run: the workspace and its target directory.
+#[derive(Debug)]
+pub struct Ctx {
+    /// The workspace root (the folder of the root `Cargo.toml`).
+    pub root: PathBuf,
+    /// Cargo's target directory: `$CARGO_TARGET_DIR` when set, else `<root>/target`.
+    pub target_dir: PathBuf,
+    /// The cargo that runs us (`$CARGO`), so children use the same toolchain.
+    cargo: OsString,
+    /// Whether children must be told the target directory: only when `$CARGO_TARGET_DIR` is
+    /// relative, as it was relative to a working directory they do not share.
+    pass_target_dir: bool,
+}
+
+impl Ctx {
+    /// The context of this process: root from `CARGO_MANIFEST_DIR`, so any working directory works.
+    pub fn from_env() -> Result<Ctx, Error> {
+        let root = workspace_root(Path::new(env!("CARGO_MANIFEST_DIR")))?;
+        let env_dir = std::env::var_os("CARGO_TARGET_DIR").filter(|d| !d.is_empty());
+        let pass_target_dir = env_dir.as_ref().is_some_and(|d| Path::new(d).is_relative());
+        let cwd = std::env::current_dir()
+            .map_err(|e| Error::Msg(format!("cannot read the working directory: {e}")))?;
+        Ok(Ctx {
+            target_dir: resolve_target_dir(&root, env_dir, &cwd),
+            root,
+            cargo: std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()),
+            pass_target_dir,
+        })
+    }
+
+    /// A command run in the workspace root.
+    pub fn cmd(&self, program: &str) -> Cmd {
+        Cmd::new(program).dir(&self.root)
+    }
+
+    /// `cargo`, run in the workspace root.
+    pub fn cargo(&self) -> Cmd {
+        let cmd = Cmd::new(&self.cargo).label("cargo").dir(&self.root);
+        if self.pass_target_dir {
+            cmd.env("CARGO_TARGET_DIR", &self.target_dir)
+        } else {
+            cmd
+        }
+    }
+
+    /// The venv that Python-based stages share (see [`setup::ensure_python_venv`]).
+    #[allow(
+        dead_code,
+        reason = "for the log read-back stage, which a later issue adds"
+    )]
+    pub fn venv_dir(&self) -> PathBuf {
+        self.target_dir.join(VENV_DIR_NAME)
+    }
+}
+
+/// `crates/xtask` → the workspace root two levels up, checked to hold a `Cargo.toml`.
+fn workspace_root(manifest_dir: &Path) -> Result<PathBuf, Error> {
+    manifest_dir
+        .ancestors()
+        .nth(2)
+        .filter(|root| root.join("Cargo.toml").is_file())
+        .map(Path::to_path_buf)
+        .ok_or_else(|| {
+            Error::Msg(format!(
+                "no workspace Cargo.toml two levels above {}",
+                manifest_dir.display()
+            ))
+        })
+}
+
+/// Cargo's rule: `$CARGO_TARGET_DIR` (relative to the working directory), else `<root>/target`.
+/// (A `build.target-dir` in a config file is not looked at.)
+fn resolve_target_dir(root: &Path, env_dir: Option<OsString>, cwd: &Path) -> PathBuf {
+    match env_dir {
+        Some(dir) => cwd.join(dir),
+        None => root.join("target"),
+    }
+}
+
+/// A stage that failed: which one, and why.
+#[derive(Debug)]
+pub struct StageFailure {
+    pub index: usize,
+    pub total: usize,
+    pub name: &'static str,
+    pub error: Error,
+}
+
+impl fmt::Display for StageFailure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "xtask test: FAILED at stage [{}/{}] {}: {}",
+            self.index + 1,
+            self.total,
+            self.name,
+            self.error
+        )
+    }
+}
+
+/// Runs `stages` in order, printing a header and the time of each; stops at the first failure.
+pub fn run_stages(
+    ctx: &Ctx,
+    stages: &[Stage],
+) -> Result<Vec<(&'static str, Duration)>, StageFailure> {
+    let total = stages.len();
+    let mut timings = Vec::with_capacity(total);
+    for (index, stage) in stages.iter().enumerate() {
+        eprintln!("\n==> [{}/{total}] {}", index + 1, stage.title);
+        let start = Instant::now();
+        let result = (stage.run)(ctx);
+        let took = start.elapsed();
+        match result {
+            Ok(()) => {
+                eprintln!("==> {} ok ({})", stage.name, format_duration(took));
+                timings.push((stage.name, took));
+            }
+            Err(error) => {
+                eprintln!("==> {} FAILED after {}", stage.name, format_duration(took));
+                return Err(StageFailure {
+                    index,
+                    total,
+                    name: stage.name,
+                    error,
+                });
+            }
+        }
+    }
+    Ok(timings)
+}
+
+/// Prints each stage's time and the total.
+pub fn print_summary(timings: &[(&'static str, Duration)]) {
+    let total: Duration = timings.iter().map(|(_, d)| *d).sum();
+    eprintln!(
+        "\n==> all {} stages passed in {}",
+        timings.len(),
+        format_duration(total)
+    );
+    for (name, took) in timings {
+        eprintln!("    {name:<8} {:>8}", format_duration(*took));
+    }
+}
+
+/// `0.4s`, `12.3s`, `2m05s`.
+pub fn format_duration(d: Duration) -> String {
+    // Below 59.95 s, `{:.1}` would round up to a confusing `60.0s`.
+    if d < Duration::from_millis(59_950) {
+        format!("{:.1}s", d.as_secs_f64())
+    } else {
+        let whole = (d.as_millis() + 500) / 1000;
+        format!("{}m{:02}s", whole / 60, whole % 60)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    fn test_ctx() -> Ctx {
+        Ctx {
+            root: PathBuf::from("/nowhere"),
+            target_dir: PathBuf::from("/nowhere/target"),
+            cargo: "cargo".into(),
+            pass_target_dir: false,
+        }
+    }
+
+    #[test]
+    fn stages_run_in_the_documented_order() {
+        let names: Vec<_> = STAGES.iter().map(|s| s.name).collect();
+        assert_eq!(
+            names,
+            ["setup", "fmt", "clippy", "test", "no_std", "doc"],
+            "update the README and the brief of `cargo xtask test` too"
+        );
+    }
+
+    #[test]
+    fn stage_names_are_unique_single_words() {
+        for (i, a) in STAGES.iter().enumerate() {
+            assert!(!a.name.contains(' ') && !a.title.is_empty(), "{}", a.name);
+            assert!(
+                STAGES[i + 1..].iter().all(|b| b.name != a.name),
+                "{}",
+                a.name
+            );
+        }
+    }
+
+    #[test]
+    fn the_core_is_built_for_the_teensy() {
+        assert!(NO_STD_CRATES.contains(&"quadwalk-core"));
+        assert_eq!(THUMB_TARGET, "thumbv7em-none-eabihf");
+    }
+
+    // Fake stages count their calls in statics (a stage is a plain `fn`).
+    static RAN: AtomicUsize = AtomicUsize::new(0);
+    fn ok_stage(_: &Ctx) -> Result<(), Error> {
+        RAN.fetch_add(1, Ordering::SeqCst);
+        Ok(())
+    }
+    fn failing_stage(_: &Ctx) -> Result<(), Error> {
+        RAN.fetch_add(100, Ordering::SeqCst);
+        Err(Error::Msg("boom".into()))
+    }
+
+    #[test]
+    fn runner_stops_at_the_first_failure_and_names_it() {
+        let stages = [
+            Stage {
+                name: "a",
+                title: "a",
+                run: ok_stage,
+            },
+            Stage {
+                name: "b",
+                title: "b",
+                run: failing_stage,
+            },
+            Stage {
+                name: "c",
+                title: "c",
+                run: ok_stage,
+            },
+        ];
+        let failure = run_stages(&test_ctx(), &stages).err();
+        assert_eq!(RAN.load(Ordering::SeqCst), 101, "`c` must not run");
+        let Some(failure) = failure else {
+            panic!("stage b fails");
+        };
+        assert_eq!((failure.index, failure.name), (1, "b"));
+        let line = failure.to_string();
+        assert_eq!(line, "xtask test: FAILED at stage [2/3] b: boom");
+    }
+
+    #[test]
+    fn runner_times_every_stage_when_all_pass() {
+        let stages = [
+            Stage {
+                name: "x",
+                title: "x",
+                run: |_| Ok(()),
+            },
+            Stage {
+                name: "y",
+                title: "y",
+                run: |_| Ok(()),
+            },
+        ];
+        let timings = run_stages(&test_ctx(), &stages).map_err(|f| f.to_string());
+        let names: Vec<_> = timings.iter().flatten().map(|(n, _)| *n).collect();
+        assert_eq!(names, ["x", "y"]);
+    }
+
+    #[test]
+    fn formats_durations() {
+        for (ms, text) in [
+            (0, "0.0s"),
+            (430, "0.4s"),
+            (12_340, "12.3s"),
+            (59_900, "59.9s"),
+            (59_960, "1m00s"),
+            (125_000, "2m05s"),
+            (3_600_000, "60m00s"),
+        ] {
+            assert_eq!(format_duration(Duration::from_millis(ms)), text, "{ms} ms");
+        }
+    }
+
+    #[test]
+    fn finds_the_workspace_root_and_target_dir() {
+        let root = workspace_root(Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
+        assert!(root.join("crates/xtask/Cargo.toml").is_file());
+        assert!(workspace_root(Path::new("/")).is_err());
+
+        let (r, cwd) = (Path::new("/repo"), Path::new("/somewhere"));
+        assert_eq!(resolve_target_dir(r, None, cwd), Path::new("/repo/target"));
+        assert_eq!(
+            resolve_target_dir(r, Some("/cache/t".into()), cwd),
+            Path::new("/cache/t")
+        );
+        assert_eq!(
+            resolve_target_dir(r, Some("t".into()), cwd),
+            Path::new("/somewhere/t")
+        );
+        assert_eq!(
+            test_ctx().venv_dir(),
+            Path::new("/nowhere/target/xtask-venv")
+        );
+    }
+}

@@ -1,0 +1,179 @@
+//! quadwalk firmware for the Teensy 4.0 / 4.1: `quadwalk-robot` on real hardware.
+//!
+//! - **Pins**: 19 SCL / 18 SDA → PCA9685 (address 0x40) on LPI2C1 at 1 MHz (400 kHz with the
+//!   `i2c-400khz` feature); 2 → PCA9685 OE (high = servo outputs off); 13 → LED heartbeat.
+//! - **Rates**: the control step runs on PIT channel 2 at `config::SETTINGS.control_rate_hz`
+//!   (100 Hz): drain the received commands, one `Body::tick`, one I2C burst of the 12 pulses.
+//!   USB full-speed CDC-ACM serial carries commands in and replies, events and telemetry
+//!   (10 Hz) out.
+//! - **Expected behaviour**: the LED lights at power-up, blinks at 2 Hz while the robot boots
+//!   (attach → home for 1 s → timed move to the walking position), at 1 Hz once it accepts
+//!   commands (`e ready` on the serial port), at 5 Hz in the safe state after a fault or `x`.
+//!   A panic turns the servo outputs off through OE and blinks S.O.S.
+//!
+//! See README.md for wiring, the command set and flashing.
+#![no_std]
+#![no_main]
+
+mod board;
+mod config;
+mod serial;
+
+#[rtic::app(device = teensy4_bsp, peripherals = true)]
+mod app {
+    use crate::board::{self, ControlTimer, I2c, Usb, UsbStorage};
+    use crate::config;
+    use crate::serial::{LineWriter, RX_CAPACITY, RxQueue, TxQueue};
+    use quadwalk_robot::{Pca9685Bus, Phase, Robot};
+    use teensy4_bsp::{self as bsp, hal::gpio::Output};
+    use usb_device::device::UsbDeviceState;
+
+    /// The robot on the PCA9685 bus.
+    type AppRobot = Robot<Pca9685Bus<I2c, Output>>;
+
+    #[shared]
+    struct Shared {
+        /// Bytes from the host.
+        rx: RxQueue,
+        /// Lines for the host.
+        tx: TxQueue,
+    }
+
+    #[local]
+    struct Local {
+        robot: AppRobot,
+        timer: ControlTimer,
+        led: bsp::board::Led,
+        usb: Usb,
+    }
+
+    #[init(local = [usb_storage: UsbStorage = UsbStorage::new()])]
+    fn init(cx: init::Context) -> (Shared, Local) {
+        let board = board::init(cx.device, cx.local.usb_storage);
+        let bus = Pca9685Bus::new(board.i2c, board.oe);
+        let robot = match Robot::new(bus, config::ROBOT, config::SETTINGS) {
+            Ok(robot) => robot,
+            // The configuration is a constant checked by the host tests: unreachable in
+            // practice, and the panic handler keeps the outputs off.
+            Err(_) => panic!("invalid robot configuration"),
+        };
+        (
+            Shared {
+                rx: RxQueue::new(),
+                tx: TxQueue::new(),
+            },
+            Local {
+                robot,
+                timer: board.timer,
+                led: board.led,
+                usb: board.usb,
+            },
+        )
+    }
+
+    #[idle]
+    fn idle(_: idle::Context) -> ! {
+        loop {
+            cortex_m::asm::wfi();
+        }
+    }
+
+    /// The fixed-rate control step: commands received so far, one robot step, heartbeat.
+    #[task(binds = PIT, priority = 2, local = [robot, timer, led], shared = [rx, tx])]
+    fn control(mut cx: control::Context) {
+        let control::LocalResources {
+            robot, timer, led, ..
+        } = cx.local;
+        if !timer.take_tick() {
+            return;
+        }
+        let now = timer.now();
+        let mut bytes = [0u8; RX_CAPACITY];
+        let count = cx.shared.rx.lock(|rx| {
+            let mut n = 0;
+            for slot in bytes.iter_mut() {
+                match rx.pop_front() {
+                    Some(b) => *slot = b,
+                    None => break,
+                }
+                n += 1;
+            }
+            n
+        });
+        cx.shared.tx.lock(|tx| {
+            let mut out = LineWriter::new(tx);
+            robot.receive(now, bytes.get(..count).unwrap_or(&[]), &mut out);
+            robot.step(now, &mut out);
+        });
+        heartbeat(led, robot.phase(), robot.steps());
+        rtic::pend(bsp::Interrupt::USB_OTG1);
+    }
+
+    /// Blinks the LED with a half period by phase: 500 ms ready, 100 ms safe, 250 ms booting.
+    fn heartbeat(led: &bsp::board::Led, phase: Phase, steps: u64) {
+        let half_period_ms: u64 = match phase {
+            Phase::Ready => 500,
+            Phase::Fault(_) | Phase::Disarmed => 100,
+            _ => 250,
+        };
+        let ticks = (half_period_ms * u64::from(config::SETTINGS.control_rate_hz) / 1_000).max(1);
+        if steps.is_multiple_of(ticks) {
+            led.toggle();
+        }
+    }
+
+    /// USB: poll the device, move received bytes to `rx` (only as many as fit: the host is
+    /// held off, nothing is lost) and queued lines from `tx` to the host.
+    #[task(binds = USB_OTG1, priority = 1, local = [usb], shared = [rx, tx])]
+    fn usb(mut cx: usb::Context) {
+        let usb = cx.local.usb;
+        if usb.device.poll(&mut [&mut usb.serial]) {
+            if usb.device.state() == UsbDeviceState::Configured {
+                if !usb.configured {
+                    usb.device.bus().configure();
+                }
+                usb.configured = true;
+            } else {
+                usb.configured = false;
+            }
+        }
+        if !usb.configured {
+            cx.shared.tx.lock(|tx| tx.clear());
+            return;
+        }
+        loop {
+            let free = cx.shared.rx.lock(|rx| rx.capacity() - rx.len());
+            let mut buf = [0u8; 64];
+            let Some(chunk) = buf.get_mut(..free.min(64)) else {
+                break;
+            };
+            if chunk.is_empty() {
+                break;
+            }
+            match usb.serial.read(chunk) {
+                Ok(n) if n > 0 => cx.shared.rx.lock(|rx| {
+                    for &b in chunk.iter().take(n) {
+                        let _ = rx.push_back(b);
+                    }
+                }),
+                _ => break,
+            }
+        }
+        cx.shared.tx.lock(|tx| {
+            loop {
+                let (front, _) = tx.as_slices();
+                if front.is_empty() {
+                    break;
+                }
+                match usb.serial.write(front) {
+                    Ok(n) if n > 0 => {
+                        for _ in 0..n {
+                            tx.pop_front();
+                        }
+                    }
+                    _ => break,
+                }
+            }
+        });
+    }
+}
