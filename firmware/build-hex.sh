@@ -4,7 +4,8 @@
 #
 #   firmware/build-hex.sh [cargo build args…]      e.g. --features i2c-400khz
 #
-# Output: firmware/target/quadwalk-firmware.hex. Needs the thumbv7em-none-eabihf target
+# Output: quadwalk-firmware.hex in firmware/target, or in $CARGO_TARGET_DIR when that is set.
+# Needs the thumbv7em-none-eabihf target
 # (rust-toolchain.toml lists it) and arm-none-eabi-objcopy / -size (Debian:
 # binutils-arm-none-eabi, installed here when missing and running as root).
 set -eu
@@ -22,8 +23,9 @@ if ! command -v arm-none-eabi-objcopy >/dev/null 2>&1; then
 fi
 
 cargo build --release "$@"
-elf=target/thumbv7em-none-eabihf/release/quadwalk-firmware
-hex=target/quadwalk-firmware.hex
+out="${CARGO_TARGET_DIR:-target}"
+elf="$out/thumbv7em-none-eabihf/release/quadwalk-firmware"
+hex="$out/quadwalk-firmware.hex"
 arm-none-eabi-objcopy -O ihex "$elf" "$hex"
 
 # Where the image goes (teensy4-bsp's memory map): the boot header and everything loaded at

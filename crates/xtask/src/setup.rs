@@ -197,10 +197,6 @@ fn is_root() -> Result<bool, Error> {
 /// Makes sure the Debian `packages` are installed: checks with `dpkg -s`; installs the missing
 /// ones with `apt-get` when running as root (after one `apt-get update` per process); otherwise
 /// fails with a message naming them.
-#[allow(
-    dead_code,
-    reason = "no stage needs Debian packages yet; QEMU, firmware and Mesa stages will"
-)]
 pub fn ensure_apt(packages: &[&str]) -> Result<(), Error> {
     if packages.is_empty() {
         return Ok(());

@@ -17,7 +17,7 @@ use crate::setup;
 pub const THUMB_TARGET: &str = "thumbv7em-none-eabihf";
 
 /// The `no_std` crates that must build for [`THUMB_TARGET`].
-pub const NO_STD_CRATES: &[&str] = &["quadwalk-core"];
+pub const NO_STD_CRATES: &[&str] = &["quadwalk-core", "quadwalk-robot"];
 
 /// The rustup components the stages use.
 pub const RUST_COMPONENTS: &[&str] = &["rustfmt", "clippy"];
@@ -62,6 +62,16 @@ pub const STAGES: &[Stage] = &[
         run: no_std,
     },
     Stage {
+        name: "firmware",
+        title: "firmware: fmt, clippy, release build for the Teensy 4, hex, flash and RAM use",
+        run: firmware,
+    },
+    Stage {
+        name: "m7",
+        title: "Cortex-M7 (QEMU mps2-an500): scenario hash equals the host's; instructions per tick",
+        run: m7,
+    },
+    Stage {
         name: "doc",
         title: "cargo doc --workspace --no-deps (RUSTDOCFLAGS=-D warnings)",
         run: doc,
@@ -103,6 +113,37 @@ fn no_std(ctx: &Ctx) -> Result<(), Error> {
             .run()?;
     }
     Ok(())
+}
+
+/// The Teensy firmware is its own cargo project (`firmware/`); it builds into `firmware/` under
+/// the target directory, so a shared `CARGO_TARGET_DIR` keeps host and firmware apart.
+fn firmware(ctx: &Ctx) -> Result<(), Error> {
+    setup::ensure_apt(&["binutils-arm-none-eabi"])?;
+    let dir = ctx.root.join("firmware");
+    let target = ctx.target_dir.join("firmware");
+    let cargo = |args: &[&str]| {
+        ctx.cargo()
+            .dir(&dir)
+            .env("CARGO_TARGET_DIR", &target)
+            .args(args.iter().copied())
+    };
+    cargo(&["fmt", "--check"]).run()?;
+    cargo(&["clippy", "--release", "--", "-D", "warnings"]).run()?;
+    ctx.cmd("sh")
+        .dir(&dir)
+        .env("CARGO_TARGET_DIR", &target)
+        .arg("build-hex.sh")
+        .run()
+}
+
+/// The core on an emulated Cortex-M7, built as the firmware is (`target-cpu=cortex-m7`): the
+/// scripted scenario's joint-command stream must hash the same as on the host.
+fn m7(ctx: &Ctx) -> Result<(), Error> {
+    setup::ensure_apt(&["qemu-system-arm", "binutils"])?;
+    ctx.cmd("bash")
+        .env("QW_M7_CPUS", "cortex-m7")
+        .arg("harness/run.sh")
+        .run()
 }
 
 fn doc(ctx: &Ctx) -> Result<(), Error> {

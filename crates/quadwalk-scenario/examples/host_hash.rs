@@ -1,0 +1,55 @@
+//! Runs the scenario on the host and prints its [`quadwalk_scenario::Summary`], the same lines the
+//! M7 harness prints (`harness/run.sh` compares them).
+//!
+//! `cargo run -p quadwalk-scenario --example host_hash [-- --timeline | --trace]`:
+//! `--timeline` also prints every change of state or gait and every rejected command;
+//! `--trace` prints one [`quadwalk_scenario::TraceLine`] per tick (as the M7 harness's `trace`
+//! feature does).
+
+use quadwalk_core::{Body, RobotConfig};
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let timeline = std::env::args().any(|a| a == "--timeline");
+    let trace = std::env::args().any(|a| a == "--trace");
+    let mut body = match Body::new(RobotConfig::SEED) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("seed config rejected: {e:?}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let rate = quadwalk_scenario::DEFAULT_RATE_HZ;
+    let mut last = None;
+    let mut last_error = None;
+    let summary = quadwalk_scenario::run(&mut body, rate, |k, out| {
+        if trace {
+            println!("{}", quadwalk_scenario::TraceLine(k, out));
+        }
+        if !timeline {
+            return;
+        }
+        let t = k as f32 / rate as f32;
+        let now = (out.state, out.gait);
+        if last != Some(now) {
+            println!("# t={t:.2}s {} {}", out.state.name(), out.gait.name());
+            last = Some(now);
+        }
+        if out.error != last_error {
+            if let Some(e) = out.error {
+                println!("# t={t:.2}s rejected: {e}");
+            }
+            last_error = out.error;
+        }
+    });
+    match summary {
+        Ok(s) => {
+            println!("{s}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}

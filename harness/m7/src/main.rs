@@ -1,0 +1,118 @@
+//! The quadwalk scenario on an emulated Cortex-M7 (QEMU `mps2-an500`).
+//!
+//! Runs [`quadwalk_scenario::run_with`] on `Body::new(RobotConfig::SEED)` at the default rate,
+//! prints the [`quadwalk_scenario::Summary`] (the same lines as the host's
+//! `cargo run -p quadwalk-scenario --example host_hash`) over semihosting and exits with
+//! success; any failure (config rejected, panic, fault) exits with failure.
+//!
+//! Instruction counting: every tick runs between two marker functions, [`qw_mark_begin`] and
+//! [`qw_mark_end`], whose addresses `harness/run.sh` reads from the ELF and hands to the QEMU
+//! plugin in `harness/qemu-insn`; the plugin records the instructions executed from each begin
+//! to the next end. Before the scenario, [`CALIBRATION_RUNS`] empty begin/end pairs measure the
+//! markers' own cost, which run.sh subtracts.
+//!
+//! With the `trace` feature it also prints one [`quadwalk_scenario::TraceLine`] per tick, as
+//! the host's `host_hash --trace` does, to locate the first tick where the two differ.
+#![no_std]
+#![no_main]
+#![deny(unsafe_code)]
+
+use cortex_m::peripheral::SCB;
+use cortex_m::peripheral::scb::FpuAccessMode;
+use cortex_m_rt::{ExceptionFrame, entry, exception};
+use cortex_m_semihosting::{debug, hprintln};
+use panic_semihosting as _;
+use quadwalk_core::{Body, Command, RobotConfig, TickOutput};
+
+/// Empty marker pairs run before the scenario, to measure the markers' own instructions.
+const CALIBRATION_RUNS: u32 = 16;
+
+/// Start of a measured region. Not inlined: the plugin recognises its address. Its body is an
+/// opaque barrier (inline assembly that may touch any memory), so the compiler moves none of
+/// the tick's memory accesses across the call; it differs from [`qw_mark_end`]'s so the two are
+/// never merged into one function.
+#[inline(never)]
+fn qw_mark_begin() {
+    cortex_m::asm::dmb();
+}
+
+/// End of a measured region (see [`qw_mark_begin`]).
+#[inline(never)]
+fn qw_mark_end() {
+    cortex_m::asm::dsb();
+}
+
+/// One measured tick: exactly `Body::tick` between the markers.
+#[inline(never)]
+fn measured_tick(body: &mut Body, dt: f32, command: &Command) -> TickOutput {
+    qw_mark_begin();
+    let out = body.tick(dt, command);
+    qw_mark_end();
+    out
+}
+
+/// One empty measured region.
+#[inline(never)]
+fn measured_nothing() {
+    qw_mark_begin();
+    qw_mark_end();
+}
+
+#[entry]
+fn main() -> ! {
+    let fpu = match SCB::fpu_access_mode() {
+        FpuAccessMode::Enabled => "enabled",
+        FpuAccessMode::Privileged => "privileged",
+        FpuAccessMode::Disabled => "disabled",
+    };
+    hprintln!("# quadwalk-m7: FPU {}", fpu);
+    hprintln!("# calibration_runs={}", CALIBRATION_RUNS);
+    for _ in 0..CALIBRATION_RUNS {
+        measured_nothing();
+    }
+    let status = match Body::new(RobotConfig::SEED) {
+        Ok(mut body) => {
+            let rate = quadwalk_scenario::DEFAULT_RATE_HZ;
+            let trace = |k: u64, out: &TickOutput| {
+                if cfg!(feature = "trace") {
+                    hprintln!("{}", quadwalk_scenario::TraceLine(k, out));
+                }
+            };
+            match quadwalk_scenario::run_with(&mut body, rate, measured_tick, trace) {
+                Ok(summary) => {
+                    hprintln!("{}", summary);
+                    debug::EXIT_SUCCESS
+                }
+                Err(e) => {
+                    hprintln!("# scenario failed: {}", e);
+                    debug::EXIT_FAILURE
+                }
+            }
+        }
+        Err(e) => {
+            hprintln!("# seed config rejected: {:?}", e);
+            debug::EXIT_FAILURE
+        }
+    };
+    debug::exit(status);
+    loop {
+        cortex_m::asm::bkpt();
+    }
+}
+
+#[exception]
+#[allow(unsafe_code)] // cortex-m-rt requires HardFault handlers to be `unsafe fn`.
+unsafe fn HardFault(frame: &ExceptionFrame) -> ! {
+    hprintln!("# hard fault: {:?}", frame);
+    debug::exit(debug::EXIT_FAILURE);
+    loop {
+        cortex_m::asm::bkpt();
+    }
+}
+
+#[exception]
+#[allow(unsafe_code)] // cortex-m-rt requires the default handler to be `unsafe fn`.
+unsafe fn DefaultHandler(irqn: i16) {
+    hprintln!("# unexpected exception {}", irqn);
+    debug::exit(debug::EXIT_FAILURE);
+}

@@ -1,0 +1,149 @@
+#!/usr/bin/env bash
+# Proves DESIGN §1 on an emulated Cortex-M7: the scripted 60 s scenario (crates/quadwalk-scenario)
+# must give the same stream hash on the host and on QEMU's mps2-an500 (Cortex-M7), bit for bit.
+# Then prints the instructions each Body::tick executed on the M7.
+#
+#   harness/run.sh                  # both M7 builds, host comparison, instruction counts
+#   QW_M7_CPUS=generic harness/run.sh
+#
+# Builds (release): the QEMU plugin harness/qemu-insn, the host example host_hash and, for each
+# entry of QW_M7_CPUS, the firmware-like binary harness/m7:
+#   generic    plain thumbv7em-none-eabihf (FPv4-SP: single-precision FPU, no VMINNM/VMAXNM)
+#   cortex-m7  the same with -C target-cpu=cortex-m7 (FPv5-D16, as on the Teensy 4's i.MX RT1062:
+#              f32::min/max become VMINNM/VMAXNM, scheduling for the M7's dual-issue pipeline)
+# Fails (exit 1) unless every M7 summary equals the host's; on a mismatch it reruns both sides
+# with per-tick traces and prints the first tick that differs. Exit 2: a tool is missing.
+#
+# Needs: cargo with the thumbv7em-none-eabihf target, qemu-system-arm (Debian 12: package
+# qemu-system-arm, QEMU 7.2, built with plugin support), nm (GNU binutils reads the ARM ELF).
+# Environment: QEMU (qemu-system-arm), NM (nm), QW_QEMU_TIMEOUT_S (120 per QEMU run),
+# QW_M7_CPUS ("generic cortex-m7"), QW_TRACE_ON_MISMATCH (1).
+set -euo pipefail
+
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+root="$(cd "$here/.." && pwd)"
+QEMU="${QEMU:-qemu-system-arm}"
+NM="${NM:-nm}"
+timeout_s="${QW_QEMU_TIMEOUT_S:-120}"
+cpus="${QW_M7_CPUS:-generic cortex-m7}"
+trace_on_mismatch="${QW_TRACE_ON_MISMATCH:-1}"
+work="$root/target/harness-m7"
+mkdir -p "$work"
+start_s=$SECONDS
+
+die() { echo "harness: $*" >&2; exit "${2:-1}"; }
+
+command -v cargo >/dev/null || die "cargo not found" 2
+command -v "$QEMU" >/dev/null ||
+    die "$QEMU not found (Debian/Ubuntu: apt-get install -y qemu-system-arm)" 2
+"$QEMU" -machine help | grep -q '^mps2-an500 ' || die "$QEMU has no mps2-an500 machine" 2
+command -v "$NM" >/dev/null || die "$NM not found (apt-get install -y binutils)" 2
+rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf ||
+    echo "harness: note: rustup does not list thumbv7em-none-eabihf (rustup target add thumbv7em-none-eabihf)" >&2
+
+echo "== building the QEMU plugin and the host example (release)"
+cargo build -q --release --manifest-path "$here/qemu-insn/Cargo.toml" \
+    --target-dir "$root/target/harness-qemu-insn"
+plugin="$root/target/harness-qemu-insn/release/libqemu_insn.so"
+[ -f "$plugin" ] || die "plugin not built: $plugin"
+(cd "$root" && CARGO_TARGET_DIR="$root/target/harness" \
+    cargo build -q --release -p quadwalk-scenario --example host_hash)
+host_bin="$root/target/harness/release/examples/host_hash"
+
+# Summary lines only: key=value, no comments.
+summary() { grep -E '^[a-z_0-9]+=' "$1" | grep -v '^tick=' || true; }
+
+# build_m7 VARIANT [FEATURES] -> prints the ELF path
+build_m7() {
+    local variant="$1" features="${2:-}" flags="-C link-arg=-Tlink.x" dir
+    [ "$variant" = cortex-m7 ] && flags="$flags -C target-cpu=cortex-m7"
+    [ "$variant" = generic ] || [ "$variant" = cortex-m7 ] || die "unknown M7 variant $variant" 2
+    dir="$work/$variant${features:+-$features}"
+    (cd "$here/m7" && RUSTFLAGS="$flags" cargo build -q --release --target-dir "$dir" \
+        ${features:+--features "$features"}) >&2
+    echo "$dir/thumbv7em-none-eabihf/release/quadwalk-m7"
+}
+
+# run_qemu ELF STDOUT [PLUGIN_ARGS]
+run_qemu() {
+    local elf="$1" out="$2" plugin_args=() rc=0
+    [ -n "${3:-}" ] && plugin_args=(-plugin "$3")
+    timeout -k 5 "$timeout_s" "$QEMU" -machine mps2-an500 -cpu cortex-m7 -nographic \
+        -monitor none -serial none -semihosting-config enable=on,target=native \
+        "${plugin_args[@]}" -kernel "$elf" >"$out" 2>"$out.err" || rc=$?
+    if [ "$rc" -ne 0 ]; then
+        cat "$out" "$out.err" >&2
+        [ "$rc" -eq 124 ] && die "QEMU timed out after ${timeout_s}s ($elf)"
+        die "QEMU exited with $rc ($elf)"
+    fi
+}
+
+symbol() { # ELF NAME -> address (hex, Thumb bit as in the symbol table)
+    local addrs
+    addrs="$("$NM" "$1" | awk -v n="$2" '$3 ~ n {print $1}')"
+    [ "$(echo "$addrs" | grep -c .)" -eq 1 ] || die "symbol $2 found $(echo "$addrs" | grep -c .) times in $1"
+    echo "$addrs"
+}
+
+locate_divergence() { # VARIANT
+    echo "== tracing both sides to find the first differing tick ($1)"
+    local elf
+    elf="$(build_m7 "$1" trace)"
+    run_qemu "$elf" "$work/$1.trace.txt"
+    "$host_bin" --trace >"$work/host.trace.txt"
+    local first
+    first="$(diff <(grep '^tick=' "$work/host.trace.txt") <(grep '^tick=' "$work/$1.trace.txt") |
+        grep -m2 -E '^[<>]' || true)"
+    if [ -n "$first" ]; then
+        echo "$first" | sed 's/^</host:/; s/^>/m7:  /'
+    else
+        echo "(the per-tick traces agree: the difference is in the summary's counters)"
+    fi
+}
+
+"$host_bin" >"$work/host.txt"
+summary "$work/host.txt" >"$work/host.summary"
+host_hash="$(sed -n 's/^stream_hash=//p' "$work/host.summary")"
+[ -n "$host_hash" ] || die "host_hash printed no stream_hash"
+
+status=0
+for variant in $cpus; do
+    echo "== M7 ($variant): build and run on QEMU mps2-an500"
+    elf="$(build_m7 "$variant")"
+    begin="$(symbol "$elf" qw_mark_begin)"
+    end="$(symbol "$elf" qw_mark_end)"
+    counts="$work/$variant.counts"
+    run_qemu "$elf" "$work/$variant.txt" "$plugin,begin=0x$begin,end=0x$end,out=$counts"
+    summary "$work/$variant.txt" >"$work/$variant.summary"
+    m7_hash="$(sed -n 's/^stream_hash=//p' "$work/$variant.summary")"
+    ticks="$(sed -n 's/^ticks=//p' "$work/$variant.summary")"
+    rate="$(sed -n 's/^rate_hz=//p' "$work/$variant.summary")"
+    if cmp -s "$work/host.summary" "$work/$variant.summary"; then
+        echo "PASS  host stream_hash=$host_hash  M7($variant) stream_hash=$m7_hash  ticks=$ticks"
+    else
+        echo "FAIL  host stream_hash=$host_hash  M7($variant) stream_hash=${m7_hash:-none}"
+        diff "$work/host.summary" "$work/$variant.summary" | sed 's/^/    /' || true
+        status=1
+        [ "$trace_on_mismatch" = 1 ] && locate_divergence "$variant"
+        continue
+    fi
+    calib="$(sed -n 's/^# calibration_runs=//p' "$work/$variant.txt")"
+    [ -n "$calib" ] || die "the M7 output names no calibration_runs"
+    lines="$(wc -l <"$counts")"
+    [ "$lines" -eq $((calib + ticks)) ] ||
+        die "instruction counts: $lines regions, expected $calib calibration + $ticks ticks"
+    overhead="$(head -n "$calib" "$counts" | sort -u)"
+    [ "$(echo "$overhead" | wc -l)" -eq 1 ] || die "calibration regions differ: $overhead"
+    tail -n "$ticks" "$counts" | awk -v o="$overhead" '{print NR - 1, $1 - o}' >"$work/$variant.per_tick"
+    sort -n -k2,2 "$work/$variant.per_tick" | awk -v cpu="$variant" -v o="$overhead" -v rate="$rate" '
+        { v[NR] = $2; t[NR] = $1; sum += $2 }
+        END {
+            n = NR; med = (n % 2) ? v[(n + 1) / 2] : (v[n / 2] + v[n / 2 + 1]) / 2
+            printf "      instructions per Body::tick (%s, %d ticks, marker overhead %d subtracted):\n", cpu, n, o
+            printf "      median %d  mean %.0f  max %d (tick %d, t=%.2f s)  min %d (tick %d)\n",
+                med, sum / n, v[n], t[n], t[n] / rate, v[1], t[1]
+            printf "      at 600 MHz and 1 instruction/cycle (rough): max %.0f us of the %.0f ms tick\n", v[n] / 600, 1000 / rate
+        }'
+done
+echo "== done in $((SECONDS - start_s)) s (outputs in $work)"
+exit "$status"
