@@ -4,9 +4,10 @@ use quadwalk_core::RobotConfig;
 use quadwalk_robot::Settings;
 use teensy4_bsp::board::Lpi2cClockSpeed;
 
-/// The robot's geometry, gait and servo calibration. Until the generated `quadwalk-config`
-/// crate lands this is the seed robot; then: `quadwalk_config::ROBOT`.
-pub const ROBOT: RobotConfig = RobotConfig::SEED;
+/// The robot's geometry, gait and servo calibration, generated at build time from
+/// `crates/quadwalk-model/robot/` (or `$QUADWALK_ROBOT_DIR`) by `quadwalk-config`: the same two
+/// files the viewer loads, so the robot and the simulator cannot disagree.
+pub const ROBOT: RobotConfig = quadwalk_config::ROBOT;
 
 /// The application settings: control rate (100 Hz), watchdog (250 ms), home hold, telemetry.
 pub const SETTINGS: Settings = Settings::DEFAULT;

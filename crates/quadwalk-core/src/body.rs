@@ -39,9 +39,9 @@ pub const SHIFT_TIME_S: f32 = 0.3;
 /// linearisation, metres.
 const MARGIN_BUFFER_M: f32 = 0.003;
 
-/// Shortest COM transition between two support triangles, as a fraction of the gait cycle. When
-/// the four-foot phase is shorter (stance fraction 0.75 has none) the transition reaches into
-/// the swings on either side, centred on the hand-over.
+/// Shortest four-foot phase, as a fraction of the gait cycle, that holds a whole COM transition
+/// between two support triangles. A shorter one (stance fraction 0.75 has none) makes the
+/// transition reach into the swings on either side, centred on the hand-over.
 const MIN_TRANSITION: f32 = 0.05;
 
 /// The slowest cadence while walking, as a fraction of the maximum speed, so a stop completes.
@@ -239,8 +239,8 @@ pub struct Body {
     feet: [Foot; 4],
     neutral: [Vector2<f32>; 4],
     neutral_radius_m: f32,
+    /// The angles last commanded (after the servo limits), also the fallback of an unreachable leg.
     angles: [JointAngles; 4],
-    servo_deg: [[f32; 3]; 4],
     shift: Vector2<f32>,
     blend_from: Vector2<f32>,
     blend_elapsed_s: f32,
@@ -281,7 +281,6 @@ impl Body {
             neutral,
             neutral_radius_m,
             angles: [JointAngles::default(); 4],
-            servo_deg: [[0.0; 3]; 4],
             shift: Vector2::zeros(),
             blend_from: Vector2::zeros(),
             blend_elapsed_s: SHIFT_TIME_S,
@@ -291,17 +290,8 @@ impl Body {
         };
         body.set_gait(Gait::Walk);
         body.angles = body.standing_angles()?;
-        for leg in LegId::ALL {
-            for joint in Joint::ALL {
-                let servo = body.config.servo(leg, joint);
-                body.servo_deg[leg.index()][joint.index()] =
-                    servo.degrees_from_angle(body.angles[leg.index()].get(joint));
-            }
-        }
         // Seed the COM estimate with the standing pose.
-        let out = body.tick(0.0, &Command::STAND);
-        body.com_ground = out.com_ground_m;
-        body.tick = 0;
+        body.com_ground = body.output(None).com_ground_m;
         Ok(body)
     }
 
@@ -310,7 +300,16 @@ impl Body {
     pub fn at_home(config: RobotConfig) -> Result<Body, crate::config::ConfigError> {
         let mut body = Body::new(config)?;
         body.state = BodyState::Home;
-        body.servo_deg = body.home_deg();
+        let home = body.home_deg();
+        for leg in LegId::ALL {
+            for joint in Joint::ALL {
+                let servo = body.config.servo(leg, joint);
+                let angle = servo
+                    .command_degrees(home[leg.index()][joint.index()])
+                    .angle_rad;
+                body.angles[leg.index()].set(joint, angle);
+            }
+        }
         body.command.mode = Mode::Home;
         Ok(body)
     }
@@ -352,9 +351,9 @@ impl Body {
         LegId::ALL.map(|leg| {
             Joint::ALL.map(|joint| {
                 let servo = self.config.servo(leg, joint);
+                // Timed moves run in degrees before the offset, within the limits.
                 servo
-                    .command(angles[leg.index()].get(joint))
-                    .servo_deg
+                    .degrees_from_angle(angles[leg.index()].get(joint))
                     .clamp(servo.min_deg, servo.max_deg)
             })
         })
@@ -379,14 +378,15 @@ impl Body {
         let dt = if dt.is_finite() && dt > 0.0 && dt <= MAX_DT_S {
             dt
         } else {
-            if dt != 0.0 {
-                error = Some(CommandError::TimeStep);
-            }
+            error = Some(CommandError::TimeStep);
             0.0
         };
-        match command.validate(&self.config) {
-            Ok(()) => self.command = *command,
-            Err(e) => error = Some(e),
+        // A command equal to the held one was validated when it arrived.
+        if *command != self.command {
+            match command.validate(&self.config) {
+                Ok(()) => self.command = *command,
+                Err(e) => error = Some(e),
+            }
         }
         self.tick += 1;
         let command = self.command;
@@ -447,11 +447,12 @@ impl Body {
                     for foot in &mut self.feet {
                         foot.landed = false;
                     }
-                    self.blend_from = self.shift;
-                    self.blend_elapsed_s = 0.0;
                     self.state = if self.sequence.is_some() {
+                        self.blend_from = self.shift;
+                        self.blend_elapsed_s = 0.0;
                         BodyState::Starting
                     } else {
+                        // Any shift left from a compensated gait keeps decaying (below).
                         BodyState::Walking
                     };
                 }
@@ -529,12 +530,12 @@ impl Body {
             _ => Vector2::zeros(),
         };
         match self.state {
-            BodyState::Walking | BodyState::Stopping => planned,
+            BodyState::Walking | BodyState::Stopping if self.sequence.is_some() => planned,
             BodyState::Starting => {
                 let s = smoothstep(self.blend_elapsed_s / SHIFT_TIME_S);
                 self.blend_from + (planned - self.blend_from) * s
             }
-            BodyState::Standing => {
+            BodyState::Standing | BodyState::Walking | BodyState::Stopping => {
                 self.blend_elapsed_s += dt;
                 self.blend_from * (1.0 - smoothstep(self.blend_elapsed_s / SHIFT_TIME_S))
             }
@@ -543,8 +544,14 @@ impl Body {
     }
 
     fn begin_move(&mut self, to: [[f32; 3]; 4], ends_home: bool) {
+        let from = LegId::ALL.map(|leg| {
+            Joint::ALL.map(|joint| {
+                let angle = self.angles[leg.index()].get(joint);
+                self.config.servo(leg, joint).degrees_from_angle(angle)
+            })
+        });
         let m = TimedMove::new(
-            self.servo_deg,
+            from,
             to,
             self.config.servo_move_speed_dps,
             self.steering.ramp,
@@ -638,7 +645,13 @@ impl Body {
             let start = seq[i].1;
             let gap = (frac(seq[j].1 - start) - swing).max(0.0);
             let centre = frac(start + swing + 0.5 * gap);
-            let width = gap.max(MIN_TRANSITION);
+            // A short four-foot phase cannot hold the whole transition: it then spans half of
+            // the swings on either side too, through a point both triangles hold.
+            let width = if gap >= MIN_TRANSITION {
+                gap
+            } else {
+                gap + 0.5 * swing
+            };
             let d = frac(phase - centre + 0.5) - 0.5;
             if libm::fabsf(d) < 0.5 * width {
                 let s = d / width + 0.5;
@@ -697,7 +710,6 @@ impl Body {
                 Some(m) => m.now_deg(),
                 None => self.home_deg(),
             };
-            self.servo_deg = deg;
             for leg in LegId::ALL {
                 let i = leg.index();
                 for joint in Joint::ALL {
@@ -731,23 +743,23 @@ impl Body {
                 let i = leg.index();
                 let target_fp = self.feet[i].position;
                 let target = rotation.inverse_transform_vector(&(target_fp - translation));
-                let solved = leg::inverse_kinematics(&cfg.geometry, leg, &target);
+                let solved = leg::solve(&cfg.geometry, leg, &target);
                 let reachable = solved.is_ok();
-                if let Ok(a) = solved {
-                    self.angles[i] = a;
-                }
-                for joint in Joint::ALL {
-                    let cmd = cfg.servo(leg, joint).command(self.angles[i].get(joint));
-                    joints[i][joint.index()] = cmd;
-                    self.servo_deg[i][joint.index()] =
-                        cfg.servo(leg, joint).degrees_from_angle(cmd.angle_rad);
-                }
-                let commanded = JointAngles {
-                    coax: joints[i][0].angle_rad,
-                    femur: joints[i][1].angle_rad,
-                    tibia: joints[i][2].angle_rad,
+                let wanted = match solved {
+                    Ok((a, _)) => a,
+                    Err(_) => self.angles[i],
                 };
-                legs[i] = leg::forward_kinematics(&cfg.geometry, leg, &commanded);
+                for joint in Joint::ALL {
+                    let cmd = cfg.servo(leg, joint).command(wanted.get(joint));
+                    joints[i][joint.index()] = cmd;
+                    self.angles[i].set(joint, cmd.angle_rad);
+                }
+                let clamped = joints[i].iter().any(|j| j.clamp.is_clamped());
+                legs[i] = match solved {
+                    // Commanded as solved: the solution's own sines and cosines draw it.
+                    Ok((_, trig)) if !clamped => leg::points_from_trig(&cfg.geometry, leg, &trig),
+                    _ => leg::forward_kinematics(&cfg.geometry, leg, &self.angles[i]),
+                };
                 let phase = if walking {
                     frac(self.phase + offsets[i])
                 } else {
@@ -763,23 +775,30 @@ impl Body {
         };
 
         let footprint_from_body = Isometry3::from_parts(Translation3::from(translation), rotation);
+        for (foot, leg) in feet.iter_mut().zip(&legs) {
+            foot.position_m = leg.foot;
+            if servo_driven {
+                foot.target_m = leg.foot;
+                foot.target_in_footprint_m =
+                    footprint_from_body.transform_point(&leg.foot.into()).coords;
+            }
+        }
+        // The feet in stance, counter-clockwise around the body.
         let mut stance_points = [Vector2::zeros(); 4];
         let mut n = 0;
-        for (i, foot) in feet.iter_mut().enumerate() {
-            foot.position_m = legs[i].foot;
-            if servo_driven {
-                foot.target_m = legs[i].foot;
-                foot.target_in_footprint_m = footprint_from_body
-                    .transform_point(&legs[i].foot.into())
-                    .coords;
-            }
-            if foot.stance {
-                let p = footprint_from_body.transform_point(&legs[i].foot.into());
-                stance_points[n] = p.coords.xy();
+        for leg in [
+            LegId::LeftFront,
+            LegId::LeftRear,
+            LegId::RightRear,
+            LegId::RightFront,
+        ] {
+            if let (true, Some(slot)) = (feet[leg.index()].stance, stance_points.get_mut(n)) {
+                let p = footprint_from_body.transform_point(&legs[leg.index()].foot.into());
+                *slot = p.coords.xy();
                 n += 1;
             }
         }
-        let support = SupportPolygon::hull(&stance_points[..n]);
+        let support = SupportPolygon::from_ccw(&stance_points[..n]);
         let com_m = center_of_mass(&cfg.mass, &legs);
         let com_ground_m = footprint_from_body
             .transform_point(&com_m.into())
@@ -851,15 +870,29 @@ fn handover_point(
     if side_c * side_d <= 0.0 {
         return closest_on_segment(near, &a, &b);
     }
-    // The crossing of a–c and b–d.
-    let (r, q) = (c - a, d - b);
+    // The crossing of the quadrilateral's diagonals: a–c with b–d, or a–d with b–c, whichever
+    // pair of segments really crosses.
+    match segment_crossing(&a, &c, &b, &d).or_else(|| segment_crossing(&a, &d, &b, &c)) {
+        Some(x) => closest_safe_point(&[a, b, x], inset, near),
+        None => closest_on_segment(near, &a, &b),
+    }
+}
+
+/// Where segments p0–p1 and q0–q1 cross, if they do.
+fn segment_crossing(
+    p0: &Vector2<f32>,
+    p1: &Vector2<f32>,
+    q0: &Vector2<f32>,
+    q1: &Vector2<f32>,
+) -> Option<Vector2<f32>> {
+    let (r, q) = (p1 - p0, q1 - q0);
     let denom = r.perp(&q);
     if libm::fabsf(denom) < 1e-9 {
-        return closest_on_segment(near, &a, &b);
+        return None;
     }
-    let t = (b - a).perp(&q) / denom;
-    let x = a + r * t;
-    closest_safe_point(&[a, b, x], inset, near)
+    let t = (q0 - p0).perp(&q) / denom;
+    let u = (q0 - p0).perp(&r) / denom;
+    ((0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u)).then(|| p0 + r * t)
 }
 
 #[cfg(test)]
@@ -916,7 +949,7 @@ mod tests {
     fn an_invalid_time_step_does_not_advance_time() {
         let mut body = Body::new(RobotConfig::SEED).unwrap();
         let before = run(&mut body, &walk(1.0, 0.0), 60);
-        for dt in [f32::NAN, -0.01, 1.0, f32::INFINITY] {
+        for dt in [f32::NAN, -0.01, 0.0, 1.0, f32::INFINITY] {
             let out = body.tick(dt, &walk(1.0, 0.0));
             assert_eq!(out.error, Some(CommandError::TimeStep));
             assert_eq!(out.phase, before.phase);

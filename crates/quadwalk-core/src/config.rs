@@ -320,11 +320,19 @@ impl RobotConfig {
         if self.stand.height_m >= l.femur_m + l.tibia_m {
             return Err(ConfigError::OutOfRange(ConfigField::StandHeight));
         }
+        let mut used = [false; 16];
         for leg in LegId::ALL {
             for joint in Joint::ALL {
-                self.servo(leg, joint)
+                let servo = self.servo(leg, joint);
+                servo
                     .validate()
                     .map_err(|error| ConfigError::Servo { leg, joint, error })?;
+                if let Some(slot) = used.get_mut(usize::from(servo.channel)) {
+                    if *slot {
+                        return Err(ConfigError::DuplicateChannel { leg, joint });
+                    }
+                    *slot = true;
+                }
             }
         }
         Ok(())
@@ -390,6 +398,13 @@ pub enum ConfigError {
         /// What is wrong with it.
         error: crate::servo::CalibrationError,
     },
+    /// This servo's PCA9685 channel is already used by an earlier servo.
+    DuplicateChannel {
+        /// The leg.
+        leg: LegId,
+        /// The joint.
+        joint: Joint,
+    },
 }
 
 impl core::fmt::Display for ConfigError {
@@ -399,6 +414,13 @@ impl core::fmt::Display for ConfigError {
             ConfigError::OutOfRange(field) => write!(f, "{field:?} is out of range"),
             ConfigError::Servo { leg, joint, error } => {
                 write!(f, "servo {}: {error}", leg.joint_name(*joint))
+            }
+            ConfigError::DuplicateChannel { leg, joint } => {
+                write!(
+                    f,
+                    "servo {}: channel already in use",
+                    leg.joint_name(*joint)
+                )
             }
         }
     }
@@ -441,6 +463,15 @@ mod tests {
         assert_eq!(
             c.validate(),
             Err(ConfigError::OutOfRange(ConfigField::StanceFraction))
+        );
+        let mut c = RobotConfig::SEED;
+        c.servos[3][0].channel = c.servos[0][1].channel;
+        assert_eq!(
+            c.validate(),
+            Err(ConfigError::DuplicateChannel {
+                leg: LegId::RightRear,
+                joint: Joint::Coax
+            })
         );
         let mut c = RobotConfig::SEED;
         c.servos[1][2].min_deg = 300.0;

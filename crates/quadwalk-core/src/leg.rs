@@ -218,15 +218,43 @@ pub fn inverse_kinematics(
     leg: LegId,
     foot_in_body: &Vector3<f32>,
 ) -> Result<JointAngles, IkError> {
+    solve(geometry, leg, foot_in_body).map(|(angles, _)| angles)
+}
+
+/// Sines and cosines `(sin, cos)` of a leg's joint angles, in the left-leg (mirrored) sense.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct JointTrig {
+    coax: (f32, f32),
+    femur: (f32, f32),
+    tibia: (f32, f32),
+}
+
+impl JointTrig {
+    fn of(left: &JointAngles) -> JointTrig {
+        let sc = |a: f32| (libm::sinf(a), libm::cosf(a));
+        JointTrig {
+            coax: sc(left.coax),
+            femur: sc(left.femur),
+            tibia: sc(left.tibia),
+        }
+    }
+}
+
+/// IK with the sines and cosines of the solution, for [`points_from_trig`].
+pub(crate) fn solve(
+    geometry: &Geometry,
+    leg: LegId,
+    foot_in_body: &Vector3<f32>,
+) -> Result<(JointAngles, JointTrig), IkError> {
     if !(foot_in_body.x.is_finite() && foot_in_body.y.is_finite() && foot_in_body.z.is_finite()) {
         return Err(IkError::NotFinite);
     }
     let p = to_leg_frame(geometry, leg, foot_in_body);
-    solve_left(&geometry.leg, &p).map(|a| a.mirrored(leg))
+    solve_left(&geometry.leg, &p).map(|(a, trig)| (a.mirrored(leg), trig))
 }
 
 /// IK of a left leg in its leg frame.
-fn solve_left(l: &LegGeometry, p: &Vector3<f32>) -> Result<JointAngles, IkError> {
+fn solve_left(l: &LegGeometry, p: &Vector3<f32>) -> Result<(JointAngles, JointTrig), IkError> {
     let (l1, l2, l3) = (l.coax_m, l.femur_m, l.tibia_m);
     // Coax: the foot's distance from the coax axis in the y–z plane, and the tangent from the
     // femur axis (the seed's β, h, φ).
@@ -238,7 +266,8 @@ fn solve_left(l: &LegGeometry, p: &Vector3<f32>) -> Result<JointAngles, IkError>
     let d = libm::sqrtf(d2); // the seed's Yz: femur axis to foot, projected on the leg plane
     // The seed's α1 = β + φ − 90° with tan β = py/−pz and cos φ = l1/h, as one atan2 of the
     // angle-sum identities (h² cancels).
-    let coax = libm::atan2f(p.z * l1 + p.y * d, p.y * l1 - p.z * d);
+    let (coax_y, coax_x) = (p.z * l1 + p.y * d, p.y * l1 - p.z * d);
+    let coax = libm::atan2f(coax_y, coax_x);
     // Femur and tibia: the triangle femur axis – knee – foot in the leg plane.
     let reach2 = p.x * p.x + d * d;
     let reach = libm::sqrtf(reach2);
@@ -250,19 +279,31 @@ fn solve_left(l: &LegGeometry, p: &Vector3<f32>) -> Result<JointAngles, IkError>
     let sin_hip = libm::sqrtf(1.0 - cos_hip * cos_hip);
     let sin_knee = libm::sqrtf(1.0 - cos_knee * cos_knee);
     // The seed's ω − θ, with tan θ = px/d (the foot line's lean), as one atan2.
-    let femur = libm::atan2f(sin_hip * d - cos_hip * p.x, cos_hip * d + sin_hip * p.x);
+    let (femur_y, femur_x) = (sin_hip * d - cos_hip * p.x, cos_hip * d + sin_hip * p.x);
+    let femur = libm::atan2f(femur_y, femur_x);
     // The seed's α3 − 180°: the interior knee angle turned by half a turn.
     let tibia = libm::atan2f(-sin_knee, -cos_knee);
-    Ok(JointAngles { coax, femur, tibia })
+    // The atan2 arguments already hold each angle's sine and cosine, scaled by h² (coax) and by
+    // the reach (femur): forward kinematics of the solution needs no more trigonometry.
+    let trig = JointTrig {
+        coax: (coax_y / h2, coax_x / h2),
+        femur: (femur_y / reach, femur_x / reach),
+        tibia: (-sin_knee, -cos_knee),
+    };
+    Ok((JointAngles { coax, femur, tibia }, trig))
 }
 
 /// Forward kinematics: every joint point of `leg` in the body frame for the given angles.
 pub fn forward_kinematics(geometry: &Geometry, leg: LegId, angles: &JointAngles) -> LegPoints {
+    points_from_trig(geometry, leg, &JointTrig::of(&angles.mirrored(leg)))
+}
+
+/// Forward kinematics from the joint angles' sines and cosines (left-leg sense).
+pub(crate) fn points_from_trig(geometry: &Geometry, leg: LegId, trig: &JointTrig) -> LegPoints {
     let l = &geometry.leg;
-    let a = angles.mirrored(leg);
-    let (s1, c1) = (libm::sinf(a.coax), libm::cosf(a.coax));
-    let (s2, c2) = (libm::sinf(a.femur), libm::cosf(a.femur));
-    let (s3, c3) = (libm::sinf(a.tibia), libm::cosf(a.tibia));
+    let (s1, c1) = trig.coax;
+    let (s2, c2) = trig.femur;
+    let (s3, c3) = trig.tibia;
     // The tibia's pitch is femur + tibia: sine and cosine by the angle-sum identities.
     let (s23, c23) = (s2 * c3 + c2 * s3, c2 * c3 - s2 * s3);
     // Direction of a segment pitched by (s, c) about y, after the coax rotation about x:
@@ -420,6 +461,20 @@ mod tests {
             for (pose, expected) in chain.iter().zip([fk.coax, fk.femur, fk.tibia, fk.foot]) {
                 assert!((pose.transform_point(&origin).coords - expected).norm() < 1e-6);
             }
+        }
+    }
+
+    #[test]
+    fn kinematics_from_the_solution_equal_kinematics_from_the_angles() {
+        for leg in LegId::ALL {
+            let target = zero_pose_foot(&G, leg) + Vector3::new(0.03, -0.02, 0.08);
+            let (angles, trig) = solve(&G, leg, &target).unwrap();
+            let a = points_from_trig(&G, leg, &trig);
+            let b = forward_kinematics(&G, leg, &angles);
+            for (p, q) in [(a.femur, b.femur), (a.tibia, b.tibia), (a.foot, b.foot)] {
+                assert!((p - q).norm() < 1e-6, "{leg:?}");
+            }
+            assert!((a.foot - target).norm() < 1e-6);
         }
     }
 

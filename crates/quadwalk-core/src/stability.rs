@@ -54,6 +54,30 @@ impl SupportPolygon {
         SupportPolygon { points, len }
     }
 
+    /// The polygon of points already in counter-clockwise order around a convex outline (the
+    /// feet in the order LF, LR, RR, RF), checked in a few cross products; any other input
+    /// falls back to [`SupportPolygon::hull`].
+    pub fn from_ccw(points: &[Vector2<f32>]) -> SupportPolygon {
+        let n = points.len();
+        if !(3..=4).contains(&n) {
+            return SupportPolygon::hull(points);
+        }
+        let mut corners = [Vector2::zeros(); 4];
+        for (slot, q) in corners.iter_mut().zip(points) {
+            *slot = *q;
+        }
+        let convex =
+            (0..n).all(|i| cross(&corners[i], &corners[(i + 1) % n], &corners[(i + 2) % n]) > 0.0);
+        if convex {
+            SupportPolygon {
+                points: corners,
+                len: n,
+            }
+        } else {
+            SupportPolygon::hull(points)
+        }
+    }
+
     /// The polygon's corners, counter-clockwise (fewer than three when fewer feet are down).
     pub fn points(&self) -> &[Vector2<f32>] {
         &self.points[..self.len.min(4)]
@@ -215,6 +239,26 @@ mod tests {
             assert!(poly.margin(&q) >= 0.02 - 1e-5, "{p:?} -> {q:?}");
         }
         assert_eq!(closest_safe_point(&t, 0.02, &v(0.05, 0.05)), v(0.05, 0.05));
+    }
+
+    #[test]
+    fn ordered_corners_match_the_hull() {
+        let quad = [v(1.0, 1.0), v(-1.0, 1.2), v(-1.1, -1.0), v(0.9, -1.0)];
+        let tri = [quad[0], quad[2], quad[3]];
+        for points in [&quad[..], &tri[..]] {
+            let (a, b) = (
+                SupportPolygon::from_ccw(points),
+                SupportPolygon::hull(points),
+            );
+            assert_eq!(a.points().len(), b.points().len());
+            for p in [v(0.0, 0.0), v(0.5, -0.3), v(2.0, 2.0), v(-0.9, 0.9)] {
+                assert!((a.margin(&p) - b.margin(&p)).abs() < 1e-6);
+            }
+        }
+        // Clockwise or crossed input falls back to the hull.
+        let cw = [quad[3], quad[2], quad[1], quad[0]];
+        assert_eq!(SupportPolygon::from_ccw(&cw).points().len(), 4);
+        assert!((SupportPolygon::from_ccw(&cw).margin(&v(0.0, 0.0)) - 0.95).abs() < 0.06);
     }
 
     #[test]

@@ -17,7 +17,12 @@ use crate::setup;
 pub const THUMB_TARGET: &str = "thumbv7em-none-eabihf";
 
 /// The `no_std` crates that must build for [`THUMB_TARGET`].
-pub const NO_STD_CRATES: &[&str] = &["quadwalk-core", "quadwalk-robot"];
+pub const NO_STD_CRATES: &[&str] = &[
+    "quadwalk-core",
+    "quadwalk-robot",
+    "quadwalk-config",
+    "quadwalk-scenario",
+];
 
 /// The rustup components the stages use.
 pub const RUST_COMPONENTS: &[&str] = &["rustfmt", "clippy"];
@@ -60,6 +65,11 @@ pub const STAGES: &[Stage] = &[
         name: "no_std",
         title: "no_std crates: cargo build --release --target thumbv7em-none-eabihf",
         run: no_std,
+    },
+    Stage {
+        name: "urdf",
+        title: "check_urdf (liburdfdom-tools) on the shipped and the exported URDF",
+        run: urdf,
     },
     Stage {
         name: "firmware",
@@ -113,6 +123,15 @@ fn no_std(ctx: &Ctx) -> Result<(), Error> {
             .run()?;
     }
     Ok(())
+}
+
+/// ROS's own parser accepts the robot description (quadwalk-model's CLI test, opted in).
+fn urdf(ctx: &Ctx) -> Result<(), Error> {
+    setup::ensure_apt(&["liburdfdom-tools"])?;
+    ctx.cargo()
+        .env("QUADWALK_CHECK_URDF", "1")
+        .args(["test", "-p", "quadwalk-model", "--test", "cli"])
+        .run()
 }
 
 /// The Teensy firmware is its own cargo project (`firmware/`); it builds into `firmware/` under
