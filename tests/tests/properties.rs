@@ -759,13 +759,16 @@ fn check_no_jumps(
     Ok(seen)
 }
 
+/// The largest per-tick move (metres), where it happened, and the (state, gait) pairs seen.
+type LargestMove = (f32, String, Vec<(BodyState, Gait)>);
+
 /// The largest per-tick move of any foot target over `segments` at time step `dt`, with a
 /// description of where it happened, and the (state, gait) pairs seen in order.
 fn largest_move(
     config: RobotConfig,
     segments: &[(Command, f32)],
     dt: f32,
-) -> Result<(f32, String, Vec<(BodyState, Gait)>), TestCaseError> {
+) -> Result<LargestMove, TestCaseError> {
     let mut body = Body::new(config).unwrap();
     let mut prev = body.tick(dt, &Command::STAND);
     let mut seen = vec![(prev.state, prev.gait)];
