@@ -276,8 +276,9 @@ fn solve_left(l: &LegGeometry, p: &Vector3<f32>) -> Result<(JointAngles, JointTr
     if !(-1.0..=1.0).contains(&cos_hip) || !(-1.0..=1.0).contains(&cos_knee) {
         return Err(IkError::OutOfReach);
     }
-    let sin_hip = libm::sqrtf(1.0 - cos_hip * cos_hip);
     let sin_knee = libm::sqrtf(1.0 - cos_knee * cos_knee);
+    // Law of sines: sin(hip) / tibia = sin(knee) / reach.
+    let sin_hip = l3 * sin_knee / reach;
     // The seed's ω − θ, with tan θ = px/d (the foot line's lean), as one atan2.
     let (femur_y, femur_x) = (sin_hip * d - cos_hip * p.x, cos_hip * d + sin_hip * p.x);
     let femur = libm::atan2f(femur_y, femur_x);
