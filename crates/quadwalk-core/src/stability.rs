@@ -92,16 +92,19 @@ impl SupportPolygon {
             [a] => -(p - a).norm(),
             [a, b] => -distance_to_segment(p, a, b),
             corners => {
+                // The nearest edge by the signed square of the distance (monotone in the
+                // distance), so only the winner needs a square root.
                 let mut best = f32::MAX;
                 for (i, a) in corners.iter().enumerate() {
                     let b = &corners[(i + 1) % corners.len()];
                     let edge = b - a;
-                    let length = edge.norm();
-                    if length > 0.0 {
-                        best = best.min(edge.perp(&(p - a)) / length);
+                    let length2 = edge.norm_squared();
+                    if length2 > 0.0 {
+                        let c = edge.perp(&(p - a));
+                        best = best.min(libm::copysignf(c * c / length2, c));
                     }
                 }
-                best
+                libm::copysignf(libm::sqrtf(libm::fabsf(best)), best)
             }
         }
     }
