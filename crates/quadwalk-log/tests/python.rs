@@ -1,9 +1,10 @@
 //! The log read back by an independent implementation: the PyPI `mcap` package, with every
 //! message validated against its channel's schema by `jsonschema` (tests/check_log.py).
 //!
-//! Runs only when `QUADWALK_PYTHON` names a Python with both packages, e.g.
+//! `#[ignore]`d in plain `cargo test`; `cargo xtask test` makes a venv with both packages and runs
+//! it with `--ignored` and `QUADWALK_PYTHON` set. By hand:
 //! `python3 -m venv /tmp/qwvenv && /tmp/qwvenv/bin/pip install mcap jsonschema` and
-//! `QUADWALK_PYTHON=/tmp/qwvenv/bin/python cargo test -p quadwalk-log --test python`.
+//! `QUADWALK_PYTHON=/tmp/qwvenv/bin/python cargo test -p quadwalk-log --test python -- --ignored`.
 
 mod common;
 
@@ -21,11 +22,11 @@ fn check_log(python: &Path, log: &Path) -> Output {
 }
 
 #[test]
+#[ignore = "needs a Python with mcap + jsonschema in QUADWALK_PYTHON: `cargo xtask test` runs it"]
 fn python_mcap_reads_the_log() {
-    let Some(python) = std::env::var_os("QUADWALK_PYTHON").map(std::path::PathBuf::from) else {
-        eprintln!("skipped: set QUADWALK_PYTHON to a Python with `mcap` and `jsonschema`");
-        return;
-    };
+    let python = std::env::var_os("QUADWALK_PYTHON")
+        .map(std::path::PathBuf::from)
+        .expect("QUADWALK_PYTHON must name a Python with the mcap and jsonschema packages");
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
     let steps = run(6.0);

@@ -1,7 +1,8 @@
 //! The `quadwalk-model` binary, and `check_urdf` (urdfdom) on the shipped and exported URDF.
 //!
-//! `check_urdf` runs only when `QUADWALK_CHECK_URDF=1` (it needs `apt-get install
-//! liburdfdom-tools`); then a missing tool fails the test.
+//! The `check_urdf` test is `#[ignore]`d in plain `cargo test` (it needs `apt-get install
+//! liburdfdom-tools`); `cargo xtask test` installs the tool and runs it with `--ignored`, where
+//! a missing tool fails the test.
 // Test helpers panic on purpose: a failed unwrap is a failed test.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -134,7 +135,7 @@ fn export_writes_a_loadable_urdf() {
 
 fn check_urdf(file: &Path) {
     let out = Command::new("check_urdf").arg(file).output().unwrap_or_else(|e| {
-        panic!("QUADWALK_CHECK_URDF=1 but check_urdf cannot run ({e}): apt-get install liburdfdom-tools")
+        panic!("check_urdf cannot run ({e}): apt-get install liburdfdom-tools")
     });
     let text = format!("{}{}", stdout(&out), stderr(&out));
     assert!(
@@ -153,11 +154,8 @@ fn check_urdf(file: &Path) {
 }
 
 #[test]
+#[ignore = "needs check_urdf (apt liburdfdom-tools): `cargo xtask test` runs it"]
 fn check_urdf_accepts_the_shipped_and_exported_urdf() {
-    if std::env::var("QUADWALK_CHECK_URDF").as_deref() != Ok("1") {
-        eprintln!("skipped: set QUADWALK_CHECK_URDF=1 to run check_urdf (liburdfdom-tools)");
-        return;
-    }
     check_urdf(&robot_dir().join("quadwalk.urdf"));
     let dir = tempfile::tempdir().unwrap();
     check_urdf(&export(dir.path()));

@@ -242,18 +242,10 @@ pub fn ensure_apt(packages: &[&str]) -> Result<(), Error> {
 
 /// A Python virtual environment made by [`ensure_python_venv`].
 #[derive(Debug)]
-#[allow(
-    dead_code,
-    reason = "for the log read-back stage (mcap, jsonschema), a later issue"
-)]
 pub struct Venv {
     pub dir: PathBuf,
 }
 
-#[allow(
-    dead_code,
-    reason = "for the log read-back stage (mcap, jsonschema), a later issue"
-)]
 impl Venv {
     /// A program installed in the venv (`python`, `pip`, a package's script).
     pub fn bin(&self, name: &str) -> PathBuf {
@@ -274,10 +266,6 @@ impl Venv {
 /// `python3 -m venv`, installing Debian's `python3-venv` first if the module is missing, and
 /// pip-installs only the packages that are not there yet. An installed package counts as there
 /// whatever its version: a version bump in a requirement needs the venv removed.
-#[allow(
-    dead_code,
-    reason = "for the log read-back stage (mcap, jsonschema), a later issue"
-)]
 pub fn ensure_python_venv(dir: &Path, packages: &[&str]) -> Result<Venv, Error> {
     let venv = Venv {
         dir: dir.to_path_buf(),

@@ -72,6 +72,11 @@ pub const STAGES: &[Stage] = &[
         run: urdf,
     },
     Stage {
+        name: "log",
+        title: "MCAP log read back by the Python mcap package, messages checked by jsonschema",
+        run: log_readback,
+    },
+    Stage {
         name: "firmware",
         title: "firmware: fmt, clippy, release build for the Teensy 4, hex, flash and RAM use",
         run: firmware,
@@ -129,8 +134,17 @@ fn no_std(ctx: &Ctx) -> Result<(), Error> {
 fn urdf(ctx: &Ctx) -> Result<(), Error> {
     setup::ensure_apt(&["liburdfdom-tools"])?;
     ctx.cargo()
-        .env("QUADWALK_CHECK_URDF", "1")
-        .args(["test", "-p", "quadwalk-model", "--test", "cli"])
+        .args(["test", "-p", "quadwalk-model", "--test", "cli", "--", "--ignored"])
+        .run()
+}
+
+/// The log read back by an independent reader: the PyPI `mcap` package, every message
+/// validated against its schema by `jsonschema` (quadwalk-log's ignored Python test).
+fn log_readback(ctx: &Ctx) -> Result<(), Error> {
+    let venv = setup::ensure_python_venv(&ctx.venv_dir(), &["mcap", "jsonschema"])?;
+    ctx.cargo()
+        .env("QUADWALK_PYTHON", venv.python())
+        .args(["test", "-p", "quadwalk-log", "--test", "python", "--", "--ignored"])
         .run()
 }
 
@@ -223,10 +237,6 @@ impl Ctx {
     }
 
     /// The venv that Python-based stages share (see [`setup::ensure_python_venv`]).
-    #[allow(
-        dead_code,
-        reason = "for the log read-back stage, which a later issue adds"
-    )]
     pub fn venv_dir(&self) -> PathBuf {
         self.target_dir.join(VENV_DIR_NAME)
     }
