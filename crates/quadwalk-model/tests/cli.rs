@@ -134,9 +134,12 @@ fn export_writes_a_loadable_urdf() {
 }
 
 fn check_urdf(file: &Path) {
-    let out = Command::new("check_urdf").arg(file).output().unwrap_or_else(|e| {
-        panic!("check_urdf cannot run ({e}): apt-get install liburdfdom-tools")
-    });
+    let out = Command::new("check_urdf")
+        .arg(file)
+        .output()
+        .unwrap_or_else(|e| {
+            panic!("check_urdf cannot run ({e}): apt-get install liburdfdom-tools")
+        });
     let text = format!("{}{}", stdout(&out), stderr(&out));
     assert!(
         out.status.success(),

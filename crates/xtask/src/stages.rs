@@ -134,7 +134,15 @@ fn no_std(ctx: &Ctx) -> Result<(), Error> {
 fn urdf(ctx: &Ctx) -> Result<(), Error> {
     setup::ensure_apt(&["liburdfdom-tools"])?;
     ctx.cargo()
-        .args(["test", "-p", "quadwalk-model", "--test", "cli", "--", "--ignored"])
+        .args([
+            "test",
+            "-p",
+            "quadwalk-model",
+            "--test",
+            "cli",
+            "--",
+            "--ignored",
+        ])
         .run()
 }
 
@@ -144,7 +152,15 @@ fn log_readback(ctx: &Ctx) -> Result<(), Error> {
     let venv = setup::ensure_python_venv(&ctx.venv_dir(), &["mcap", "jsonschema"])?;
     ctx.cargo()
         .env("QUADWALK_PYTHON", venv.python())
-        .args(["test", "-p", "quadwalk-log", "--test", "python", "--", "--ignored"])
+        .args([
+            "test",
+            "-p",
+            "quadwalk-log",
+            "--test",
+            "python",
+            "--",
+            "--ignored",
+        ])
         .run()
 }
 
