@@ -302,6 +302,10 @@ pub(crate) fn locate_config_error(
         ConfigError::Servo { leg, joint, .. } => {
             (false, key(&format!("servo.{}", leg.joint_name(*joint)), ""))
         }
+        ConfigError::DuplicateChannel { leg, joint } => (
+            false,
+            key(&format!("servo.{}", leg.joint_name(*joint)), "channel"),
+        ),
     }
 }
 

@@ -77,6 +77,16 @@ pub const STAGES: &[Stage] = &[
         run: log_readback,
     },
     Stage {
+        name: "render",
+        title: "viewer: offscreen render on Mesa's software Vulkan (llvmpipe), pixels checked",
+        run: render,
+    },
+    Stage {
+        name: "window",
+        title: "viewer: a window under Xvfb steered by xdotool key presses, log checked",
+        run: window,
+    },
+    Stage {
         name: "firmware",
         title: "firmware: fmt, clippy, release build for the Teensy 4, hex, flash and RAM use",
         run: firmware,
@@ -160,6 +170,44 @@ fn log_readback(ctx: &Ctx) -> Result<(), Error> {
             "python",
             "--",
             "--ignored",
+        ])
+        .run()
+}
+
+/// The viewer's GPU tests (ignored in plain `cargo test`) on Mesa's software Vulkan driver.
+fn render(ctx: &Ctx) -> Result<(), Error> {
+    setup::ensure_apt(&["mesa-vulkan-drivers"])?;
+    viewer_tests(ctx, "gpu")
+}
+
+/// The viewer's windowed test (ignored in plain `cargo test`): Xvfb, xdotool, llvmpipe.
+fn window(ctx: &Ctx) -> Result<(), Error> {
+    setup::ensure_apt(&["xvfb", "xdotool", "mesa-vulkan-drivers"])?;
+    viewer_tests(ctx, "x11")
+}
+
+fn viewer_tests(ctx: &Ctx, test: &str) -> Result<(), Error> {
+    let runtime_dir = ctx.target_dir.join("xdg-runtime");
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::create_dir_all(&runtime_dir)
+            .and_then(|()| {
+                std::fs::set_permissions(&runtime_dir, std::fs::Permissions::from_mode(0o700))
+            })
+            .map_err(|e| Error::Msg(format!("cannot create {}: {e}", runtime_dir.display())))?;
+    }
+    ctx.cargo()
+        // Mesa warns on every start without a runtime directory.
+        .env("XDG_RUNTIME_DIR", &runtime_dir)
+        .args([
+            "test",
+            "-p",
+            "quadwalk-viewer",
+            "--test",
+            test,
+            "--",
+            "--ignored",
+            "--test-threads=1",
         ])
         .run()
 }

@@ -1,0 +1,399 @@
+//! Command line: flags, their checks, and the dispatch to the window, the headless runner, the
+//! replay and the URDF export. Every failure is one line on stderr: exit code 2 for bad flags,
+//! files and scripts, 1 for a failure at run time (no GPU, no display).
+
+use crate::logio::{self, LogRobot, LogSession};
+use crate::{app, headless, script};
+use clap::Parser;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// The quadwalk viewer: steer the robot's motion core, run scripts headless, replay logs.
+#[derive(Parser, Debug)]
+#[command(name = "quadwalk-viewer", version, about, long_about = None)]
+pub struct Args {
+    /// Control rate in Hz (ticks of the motion core per second of simulated time).
+    #[arg(long, value_name = "HZ", default_value_t = 100)]
+    pub rate: u32,
+    /// Do not log (windowed runs log to logs/<UTC timestamp>.mcap by default).
+    #[arg(long, conflicts_with = "log")]
+    pub no_log: bool,
+    /// Log to FILE instead of logs/<UTC timestamp>.mcap.
+    #[arg(long, value_name = "FILE")]
+    pub log: Option<PathBuf>,
+    /// Run without a window (needs --script and --mcap, or --bench-frames).
+    #[arg(long, conflicts_with = "replay")]
+    pub headless: bool,
+    /// The TOML script of a headless run.
+    #[arg(long, value_name = "FILE", requires = "headless")]
+    pub script: Option<PathBuf>,
+    /// Where a headless run writes its log.
+    #[arg(long, value_name = "OUT", requires = "headless")]
+    pub mcap: Option<PathBuf>,
+    /// Write a PNG of the last tick of a headless run (needs a GPU; software Vulkan will do).
+    #[arg(long, value_name = "PNG", requires = "headless")]
+    pub screenshot: Option<PathBuf>,
+    /// Width of the window or the screenshot, pixels.
+    #[arg(long, value_name = "W", default_value_t = 1280)]
+    pub width: u32,
+    /// Height of the window or the screenshot, pixels.
+    #[arg(long, value_name = "H", default_value_t = 720)]
+    pub height: u32,
+    /// Leave the HUD out of screenshots and offscreen benchmarks; start the window without it.
+    #[arg(long)]
+    pub no_hud: bool,
+    /// Play FILE.mcap back in the window (pause, seek, speed).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub replay: Option<PathBuf>,
+    /// A robot directory (quadwalk.urdf + calibration.toml) instead of the default robot.
+    #[arg(long, value_name = "DIR")]
+    pub robot: Option<PathBuf>,
+    /// Write the robot's URDF to FILE and exit.
+    #[arg(long, value_name = "FILE")]
+    pub export_urdf: Option<PathBuf>,
+    /// Render N frames and print the median frame time: offscreen with --headless, else in
+    /// the window (vsync off); then exit.
+    #[arg(long, value_name = "N")]
+    pub bench_frames: Option<u32>,
+    /// With --headless --bench-frames: redraw the HUD every N frames (1: every frame; the
+    /// window redraws it at 10 Hz and on input).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub hud_every: u32,
+    /// Quit the window after this many seconds (tests, screenshots).
+    #[arg(long, value_name = "SECONDS")]
+    pub exit_after: Option<f64>,
+}
+
+/// A failure and its exit code.
+#[derive(Debug, PartialEq, Eq)]
+pub enum Failure {
+    /// Bad flags, files or scripts: exit code 2.
+    Usage(String),
+    /// A failure while running: exit code 1.
+    Runtime(String),
+}
+
+impl Failure {
+    /// The process exit code.
+    pub fn code(&self) -> i32 {
+        match self {
+            Failure::Usage(_) => 2,
+            Failure::Runtime(_) => 1,
+        }
+    }
+
+    /// The one-line message.
+    pub fn message(&self) -> &str {
+        match self {
+            Failure::Usage(m) | Failure::Runtime(m) => m,
+        }
+    }
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+fn usage(m: impl Into<String>) -> Failure {
+    Failure::Usage(m.into())
+}
+
+/// Parses `argv`; `Ok(None)` when clap printed help or the version.
+pub fn parse(argv: impl IntoIterator<Item = std::ffi::OsString>) -> Result<Option<Args>, Failure> {
+    match Args::try_parse_from(argv) {
+        Ok(a) => Ok(Some(a)),
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                let _ = e.print();
+                return Ok(None);
+            }
+            // clap's message is several lines (the problem, usage, tips): keep its first
+            // paragraph, on one line.
+            let text = e.to_string();
+            let first: Vec<&str> = text
+                .lines()
+                .map(str::trim)
+                .skip_while(|l| l.is_empty())
+                .take_while(|l| !l.is_empty())
+                .collect();
+            let first = first.join(" ");
+            let first = first.trim_start_matches("error: ");
+            Err(usage(format!("{first} (see --help)")))
+        }
+    }
+}
+
+/// Checks the combinations clap cannot express.
+pub fn check(args: &Args) -> Result<(), Failure> {
+    let min = script::min_rate_hz();
+    if !(min..=script::MAX_RATE_HZ).contains(&args.rate) {
+        return Err(usage(format!(
+            "--rate must be in [{min}, {}] Hz, not {}",
+            script::MAX_RATE_HZ,
+            args.rate
+        )));
+    }
+    if args.width == 0 || args.height == 0 || args.width > 8192 || args.height > 8192 {
+        return Err(usage(format!(
+            "--width and --height must be in 1..=8192, not {}x{}",
+            args.width, args.height
+        )));
+    }
+    if args.headless && args.bench_frames.is_none() {
+        if args.script.is_none() {
+            return Err(usage(
+                "--headless needs --script FILE (or --bench-frames N)",
+            ));
+        }
+        if args.mcap.is_none() {
+            return Err(usage("--headless needs --mcap OUT"));
+        }
+    }
+    if args.bench_frames == Some(0) {
+        return Err(usage("--bench-frames must be at least 1"));
+    }
+    if let Some(s) = args.exit_after
+        && !(s.is_finite() && s > 0.0)
+    {
+        return Err(usage(format!("--exit-after must be positive, not {s}")));
+    }
+    if let Some(path) = &args.replay
+        && !path.is_file()
+    {
+        return Err(usage(format!("{}: no such log file", path.display())));
+    }
+    Ok(())
+}
+
+fn load_robot(args: &Args) -> Result<quadwalk_model::Robot, Failure> {
+    match &args.robot {
+        None => Ok(quadwalk_model::Robot::default_robot()),
+        Some(dir) => {
+            if !dir.is_dir() {
+                return Err(usage(format!("{}: no such robot directory", dir.display())));
+            }
+            quadwalk_model::Robot::load(dir).map_err(|e| usage(e.to_string()))
+        }
+    }
+}
+
+/// Runs the viewer with parsed arguments.
+pub fn run(args: &Args) -> Result<(), Failure> {
+    check(args)?;
+    let robot = load_robot(args)?;
+    if let Some(path) = &args.export_urdf {
+        let urdf = robot.to_urdf().map_err(|e| usage(e.to_string()))?;
+        std::fs::write(path, urdf)
+            .map_err(|e| usage(format!("{}: cannot write: {e}", path.display())))?;
+        println!("wrote {}", path.display());
+        return Ok(());
+    }
+    // Ctrl-C: stop the loop, finish the log. A second handler cannot be installed (tests run
+    // several viewers in one process): ignore that.
+    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+    let log_robot = LogRobot {
+        name: robot.name.clone(),
+        urdf: robot.urdf.clone(),
+        calibration: robot.calibration.clone(),
+    };
+    let size = [args.width, args.height];
+
+    if args.headless {
+        if let (Some(n), None) = (args.bench_frames, &args.script) {
+            let report = headless::bench(
+                robot.config,
+                args.rate,
+                n,
+                size,
+                args.no_hud,
+                args.hud_every,
+            )
+            .map_err(Failure::Runtime)?;
+            println!("{report}");
+            return Ok(());
+        }
+        let (Some(script_path), Some(mcap)) = (&args.script, &args.mcap) else {
+            return Err(usage("--headless needs --script FILE and --mcap OUT"));
+        };
+        let script = script::load(script_path, &robot.config).map_err(Failure::Usage)?;
+        let rate_hz = script.rate_hz.unwrap_or(args.rate);
+        let summary = headless::run(&headless::HeadlessRun {
+            script: &script,
+            script_name: script_path.display().to_string(),
+            rate_hz,
+            mcap,
+            robot: &log_robot,
+            screenshot: args.screenshot.clone().map(|p| (p, size)),
+            no_hud: args.no_hud,
+            stop: &STOP,
+        })
+        .map_err(Failure::Runtime)?;
+        println!(
+            "ran {} of {} ticks ({:.2} s at {rate_hz} Hz) in {:.2} s; the body moved {:.3} m; log {}",
+            summary.ticks,
+            summary.planned,
+            summary.ticks as f64 / f64::from(rate_hz),
+            summary.wall_s,
+            summary.distance_m,
+            mcap.display()
+        );
+        if let Some(png) = &args.screenshot {
+            println!("screenshot {}", png.display());
+        }
+        return Ok(());
+    }
+
+    let options = app::WindowOptions {
+        size,
+        bench_frames: args.bench_frames,
+        exit_after: args.exit_after.map(Duration::from_secs_f64),
+        stop: &STOP,
+        no_hud: args.no_hud,
+    };
+    let source = if let Some(path) = &args.replay {
+        let replay = logio::load_replay(path, &robot.config).map_err(Failure::Usage)?;
+        let player = crate::replay::Player::new(replay.frames)
+            .ok_or_else(|| usage(format!("{}: the log has no ticks", path.display())))?;
+        app::Source::Replay {
+            player,
+            name: path.display().to_string(),
+            rate_hz: replay.rate_hz,
+        }
+    } else {
+        let sim = crate::sim::Sim::new(robot.config, args.rate).map_err(Failure::Usage)?;
+        let (dir, first) = match &args.log {
+            Some(file) => (
+                file.parent()
+                    .filter(|d| !d.as_os_str().is_empty())
+                    .map_or_else(|| PathBuf::from("."), PathBuf::from),
+                Some(file.clone()),
+            ),
+            None => (PathBuf::from("logs"), None),
+        };
+        let mut log = LogSession::new(log_robot, robot.config, dir, first);
+        if args.no_log {
+            log.disable_autostart();
+        }
+        app::Source::Live {
+            sim,
+            controls: crate::input::Controls::default(),
+            log,
+        }
+    };
+    if let Some(report) = app::run(source, options).map_err(Failure::Runtime)? {
+        println!("{report}");
+    }
+    Ok(())
+}
+
+/// The program: parse, run, report. Returns the exit code.
+pub fn main() -> i32 {
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| (*s).to_owned())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "panic".to_owned());
+        let at = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
+        eprintln!(
+            "quadwalk-viewer: internal error: {}{at}",
+            msg.lines().next().unwrap_or("")
+        );
+    }));
+    let args = match parse(std::env::args_os()) {
+        Ok(Some(a)) => a,
+        Ok(None) => return 0,
+        Err(f) => {
+            eprintln!("quadwalk-viewer: {}", f.message());
+            return f.code();
+        }
+    };
+    match run(&args) {
+        Ok(()) => 0,
+        Err(f) => {
+            eprintln!("quadwalk-viewer: {}", f.message());
+            f.code()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(list: &[&str]) -> Result<Option<Args>, Failure> {
+        parse(
+            std::iter::once("quadwalk-viewer")
+                .chain(list.iter().copied())
+                .map(std::ffi::OsString::from),
+        )
+    }
+
+    fn check_usage(list: &[&str], expected: &str) {
+        let result = args(list).and_then(|a| match a {
+            Some(a) => check(&a),
+            None => Ok(()),
+        });
+        match result {
+            Err(Failure::Usage(m)) => {
+                assert!(!m.contains('\n'), "{m:?}");
+                assert!(m.contains(expected), "{m:?} lacks {expected:?}");
+            }
+            other => panic!("expected a usage error with {expected:?}, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn bad_flags_are_one_line_usage_errors() {
+        check_usage(&["--frobnicate"], "unexpected argument '--frobnicate'");
+        check_usage(
+            &["--rate", "fast"],
+            "invalid value 'fast' for '--rate <HZ>'",
+        );
+        check_usage(&["--rate", "5"], "--rate must be in [20, 10000] Hz, not 5");
+        check_usage(&["--script", "x.toml"], "--headless");
+        check_usage(
+            &["--headless", "--mcap", "o.mcap"],
+            "--headless needs --script FILE",
+        );
+        check_usage(
+            &["--headless", "--script", "s.toml"],
+            "--headless needs --mcap OUT",
+        );
+        check_usage(&["--headless", "--replay", "a.mcap"], "cannot be used with");
+        check_usage(&["--no-log", "--log", "a.mcap"], "cannot be used with");
+        check_usage(
+            &["--width", "0"],
+            "--width and --height must be in 1..=8192",
+        );
+        check_usage(&["--replay", "/nonexistent/x.mcap"], "no such log file");
+        check_usage(
+            &["--bench-frames", "0"],
+            "--bench-frames must be at least 1",
+        );
+        check_usage(&["--exit-after", "0"], "--exit-after must be positive");
+    }
+
+    #[test]
+    fn good_flags_pass() {
+        let a = args(&["--headless", "--script", "s.toml", "--mcap", "o.mcap"])
+            .unwrap()
+            .unwrap();
+        assert_eq!(check(&a), Ok(()));
+        let a = args(&["--headless", "--bench-frames", "10"])
+            .unwrap()
+            .unwrap();
+        assert_eq!(check(&a), Ok(()));
+        assert!(args(&["--help"]).unwrap().is_none());
+    }
+
+    #[test]
+    fn exit_codes() {
+        assert_eq!(Failure::Usage(String::new()).code(), 2);
+        assert_eq!(Failure::Runtime(String::new()).code(), 1);
+    }
+}

@@ -1,0 +1,232 @@
+//! Headless runs: a script ticks the body as fast as the CPU allows, every tick goes to the
+//! MCAP log, and nothing touches a GPU unless a screenshot is asked for. Also the offscreen
+//! frame-time benchmark (`--headless --bench-frames N`).
+
+use crate::hud::HudInfo;
+use crate::logio::{self, LogRobot};
+use crate::scene::{BodyView, Trails};
+use crate::script::Script;
+use crate::sim::Sim;
+use crate::still::{self, StillRenderer};
+use crate::telemetry::History;
+use quadwalk_core::{Command, Steering};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// A headless run's settings.
+pub struct HeadlessRun<'a> {
+    /// The parsed script.
+    pub script: &'a Script,
+    /// Its file name (for the HUD).
+    pub script_name: String,
+    /// Control rate, Hz.
+    pub rate_hz: u32,
+    /// Where the log goes.
+    pub mcap: &'a Path,
+    /// The robot, for the log's metadata.
+    pub robot: &'a LogRobot,
+    /// Screenshot of the last tick, and its size.
+    pub screenshot: Option<(PathBuf, [u32; 2])>,
+    /// Leave the HUD out of the screenshot.
+    pub no_hud: bool,
+    /// Set by Ctrl-C: stop early, finish the log.
+    pub stop: &'a AtomicBool,
+}
+
+/// What a headless run did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Summary {
+    /// Ticks run (and logged).
+    pub ticks: u64,
+    /// Ticks the script asked for.
+    pub planned: u64,
+    /// Distance of the body from where it started, metres.
+    pub distance_m: f32,
+    /// Wall time, seconds.
+    pub wall_s: f64,
+}
+
+/// Runs a script headless.
+pub fn run(run: &HeadlessRun<'_>) -> Result<Summary, String> {
+    let script = run.script;
+    let mut sim = Sim::new(script.config, run.rate_hz)?;
+    let mut log = logio::create(run.mcap, run.robot, &script.config)?;
+    let planned = script.ticks(run.rate_hz);
+    let bar = if std::io::stderr().is_terminal() {
+        let bar = indicatif::ProgressBar::new(planned);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} ticks  {elapsed} (eta {eta})",
+        ) {
+            bar.set_style(style);
+        }
+        bar
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let wants_picture = run.screenshot.is_some();
+    let mut trails = Trails::new(400);
+    let mut history = History::new(10.0);
+    let start = sim.last().world_from_body.translation.vector;
+    let started = Instant::now();
+    let mut last_command: Option<Command> = None;
+    let mut ticks = 0;
+    for i in 0..planned {
+        if run.stop.load(Ordering::Relaxed) {
+            break;
+        }
+        let t_s = i as f64 / f64::from(run.rate_hz);
+        let command = script.command_at(t_s);
+        let time_ns = sim.tick_time_ns(i + 1);
+        if last_command != Some(command) {
+            log.record_command(time_ns, &command)
+                .map_err(|e| e.to_string())?;
+            last_command = Some(command);
+        }
+        let out = *sim.step(&command);
+        log.record_tick(time_ns, &out).map_err(|e| e.to_string())?;
+        if wants_picture {
+            trails.push(&BodyView::from(&out));
+            history.push(sim.time_s(), &out);
+        }
+        ticks += 1;
+        if ticks % 256 == 0 {
+            bar.set_position(ticks);
+        }
+    }
+    bar.finish_and_clear();
+    log.finish().map_err(|e| e.to_string())?;
+    let out = *sim.last();
+    if let Some((path, size)) = &run.screenshot {
+        let log_line = format!("wrote {}", run.mcap.display());
+        let source = format!("script {}", run.script_name);
+        let info = HudInfo {
+            out: &out,
+            time_s: sim.time_s(),
+            rate_hz: run.rate_hz,
+            fps: 0.0,
+            log: &log_line,
+            source: &source,
+            gpu: "offscreen",
+            history: &history,
+        };
+        let hud = if run.no_hud { None } else { Some(&info) };
+        still::screenshot(path, *size, &out, &trails, hud)?;
+    }
+    Ok(Summary {
+        ticks,
+        planned,
+        distance_m: (out.world_from_body.translation.vector - start).xy().norm(),
+        wall_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// The median of `samples` (sorted in place); 0 when empty.
+pub fn median(samples: &mut [f64]) -> f64 {
+    if samples.is_empty() {
+        return 0.0;
+    }
+    samples.sort_by(f64::total_cmp);
+    let n = samples.len();
+    if n % 2 == 1 {
+        samples[n / 2]
+    } else {
+        0.5 * (samples[n / 2 - 1] + samples[n / 2])
+    }
+}
+
+/// Offscreen benchmark: `frames` frames of a walking robot at `size`, each rendered (with the
+/// HUD unless `no_hud`, redrawn every `hud_every` frames and composited from its layer in
+/// between) and read back. Returns the report line.
+pub fn bench(
+    config: quadwalk_core::RobotConfig,
+    rate_hz: u32,
+    frames: u32,
+    size: [u32; 2],
+    no_hud: bool,
+    hud_every: u32,
+) -> Result<String, String> {
+    let mut sim = Sim::new(config, rate_hz)?;
+    let mut r = StillRenderer::new(size[0], size[1])?;
+    let walk = Command {
+        steering: Steering {
+            forward: 1.0,
+            turn: 0.3,
+            ..Steering::STAND
+        },
+        ..Command::STAND
+    };
+    let mut trails = Trails::new(400);
+    let mut history = History::new(10.0);
+    let mut samples = Vec::with_capacity(frames as usize);
+    let mut hud_samples = Vec::with_capacity(frames as usize);
+    let warmup = 5;
+    for frame in 0..frames + warmup {
+        let t0 = Instant::now();
+        // One 60 Hz frame of simulated time.
+        sim.advance(1.0 / 60.0, &walk, |out| {
+            trails.push(&BodyView::from(out));
+        });
+        let out = *sim.last();
+        history.push(sim.time_s(), &out);
+        let info = HudInfo {
+            out: &out,
+            time_s: sim.time_s(),
+            rate_hz,
+            fps: 0.0,
+            log: "off",
+            source: "bench",
+            gpu: "offscreen",
+            history: &history,
+        };
+        let camera = still::camera_for(&out);
+        let refresh = frame % hud_every.max(1) == 0;
+        r.render_with(
+            &out,
+            &trails,
+            &camera,
+            if no_hud { None } else { Some(&info) },
+            refresh,
+        );
+        let image = r.read()?;
+        std::hint::black_box(&image);
+        if frame >= warmup {
+            samples.push(t0.elapsed().as_secs_f64() * 1e3);
+            hud_samples.push(r.hud_cpu_ms());
+        }
+    }
+    let mean = samples.iter().sum::<f64>() / samples.len().max(1) as f64;
+    let med = median(&mut samples);
+    let p90 = samples
+        .get((samples.len() * 9 / 10).min(samples.len().saturating_sub(1)))
+        .copied()
+        .unwrap_or(0.0);
+    let hud_med = median(&mut hud_samples);
+    Ok(format!(
+        "offscreen {}x{} hud {}: {} frames, median {med:.2} ms, mean {mean:.2} ms, p90 {p90:.2} ms (render + readback; HUD layout+tessellation median {hud_med:.2} ms of it) on {}",
+        size[0],
+        size[1],
+        if no_hud {
+            "off".to_owned()
+        } else if hud_every <= 1 {
+            "on, redrawn every frame".to_owned()
+        } else {
+            format!("on, redrawn every {hud_every} frames")
+        },
+        samples.len(),
+        r.gpu().describe()
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn medians() {
+        assert_eq!(median(&mut []), 0.0);
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), 2.5);
+    }
+}

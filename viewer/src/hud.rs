@@ -1,0 +1,431 @@
+//! The egui HUD: a left panel (gait, state, steering, the seed's six sliders, joint angles and
+//! clamps, stability margin, fps, log, key help) and a bottom panel with live plots of the last
+//! seconds of joint angles and stability margin. In a replay the sliders give way to the
+//! player's pause, seek and speed controls.
+//!
+//! Pure egui: it runs on any [`egui::Context`], windowed or offscreen, and returns the rectangle
+//! left for the 3D view.
+
+use crate::input::{Controls, KEY_HELP};
+use crate::replay::Player;
+use crate::telemetry::History;
+use egui::{Color32, RichText};
+use egui_plot::{Legend, Line, Plot, PlotPoints};
+use quadwalk_core::{Joint, LegId, TickOutput};
+
+/// Width of the left panel, points.
+pub const PANEL_WIDTH: f32 = 300.0;
+/// Height of the plot panel, points.
+pub const PLOT_HEIGHT: f32 = 170.0;
+
+/// What the HUD shows.
+pub struct HudInfo<'a> {
+    /// The tick on screen.
+    pub out: &'a TickOutput,
+    /// Simulated time, seconds.
+    pub time_s: f64,
+    /// Control rate, Hz.
+    pub rate_hz: u32,
+    /// Frames per second of the window.
+    pub fps: f32,
+    /// Log status line.
+    pub log: &'a str,
+    /// Where the ticks come from ("live", "replay FILE", "script FILE").
+    pub source: &'a str,
+    /// The GPU in use.
+    pub gpu: &'a str,
+    /// The plot's history.
+    pub history: &'a History,
+}
+
+/// What the HUD can change.
+pub enum HudMode<'a> {
+    /// Live: the sliders steer.
+    Live(&'a mut Controls),
+    /// Replay: the player's controls.
+    Replay(&'a mut Player),
+    /// A still (screenshots of scripted runs): nothing to change.
+    Still,
+}
+
+/// What the HUD returns.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HudResult {
+    /// The area left for the 3D view, in points: x, y, width, height.
+    pub scene_rect: [f32; 4],
+    /// The log button was clicked.
+    pub toggle_log: bool,
+}
+
+const CLAMP_RED: Color32 = Color32::from_rgb(255, 80, 80);
+
+fn leg_color32(leg: LegId) -> Color32 {
+    let c = crate::scene::leg_color(leg);
+    Color32::from_rgb(
+        (c[0] * 255.0) as u8,
+        (c[1] * 255.0) as u8,
+        (c[2] * 255.0) as u8,
+    )
+}
+
+/// Lays out the HUD in `ui` (the root ui of a pass).
+pub fn show(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &mut HudMode<'_>) -> HudResult {
+    let mut toggle_log = false;
+    let frame = egui::Frame::side_top_panel(ui.style())
+        .fill(Color32::from_rgba_unmultiplied(18, 20, 24, 235));
+    egui::Panel::left("hud")
+        .resizable(false)
+        .exact_size(PANEL_WIDTH)
+        .frame(frame)
+        .show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                toggle_log = status(ui, info, mode);
+                ui.separator();
+                match mode {
+                    HudMode::Live(controls) => sliders(ui, controls),
+                    HudMode::Replay(player) => replay_controls(ui, player),
+                    HudMode::Still => {}
+                }
+                ui.separator();
+                joints(ui, info.out);
+                ui.separator();
+                egui::CollapsingHeader::new("keys")
+                    .default_open(true)
+                    .show(ui, |ui| help(ui, mode));
+            });
+        });
+    egui::Panel::bottom("plots")
+        .resizable(false)
+        .exact_size(PLOT_HEIGHT)
+        .frame(frame)
+        .show(ui, |ui| plots(ui, info.history));
+    let rect = ui.available_rect_before_wrap();
+    HudResult {
+        scene_rect: [rect.min.x, rect.min.y, rect.width(), rect.height()],
+        toggle_log,
+    }
+}
+
+fn status(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &HudMode<'_>) -> bool {
+    let out = info.out;
+    ui.heading("quadwalk");
+    egui::Grid::new("status").num_columns(2).show(ui, |ui| {
+        let row = |ui: &mut egui::Ui, k: &str, v: String| {
+            ui.label(k);
+            ui.monospace(v);
+            ui.end_row();
+        };
+        row(ui, "source", info.source.to_owned());
+        row(ui, "gait", out.gait.name().to_owned());
+        row(ui, "state", out.state.name().to_owned());
+        if let HudMode::Live(c) = mode {
+            row(ui, "mode", format!("{:?}", c.mode).to_lowercase());
+        }
+        row(
+            ui,
+            "time",
+            format!("{:.2} s  (tick {})", info.time_s, out.tick),
+        );
+        row(ui, "rate", format!("{} Hz", info.rate_hz));
+        let margin_mm = out.stability_margin_m * 1000.0;
+        ui.label("margin");
+        let text = RichText::new(if margin_mm.abs() < 1e6 {
+            format!("{margin_mm:+.1} mm")
+        } else {
+            "no support".to_owned()
+        })
+        .monospace();
+        ui.label(if margin_mm < 0.0 {
+            text.color(CLAMP_RED)
+        } else {
+            text.color(Color32::LIGHT_GREEN)
+        });
+        ui.end_row();
+        row(
+            ui,
+            "speed",
+            format!(
+                "{:.3} m/s  {:+.2} rad/s",
+                out.ground_speed_mps, out.yaw_rate_rps
+            ),
+        );
+        let p = out.world_from_body.translation.vector;
+        row(ui, "position", format!("{:+.3} {:+.3} m", p.x, p.y));
+        row(ui, "fps", format!("{:.0}", info.fps));
+        row(ui, "gpu", info.gpu.to_owned());
+    });
+    let mut toggle = false;
+    ui.horizontal(|ui| {
+        ui.label("log");
+        ui.monospace(info.log);
+    });
+    if matches!(mode, HudMode::Live(_)) && ui.button("start / stop log (L)").clicked() {
+        toggle = true;
+    }
+    let s = &out.steering;
+    ui.label(
+        RichText::new(format!(
+            "steering  fwd {:+.2} left {:+.2} turn {:+.2}\n          height {:+.2} roll {:+.2} pitch {:+.2} yaw {:+.2}\n          speed {:.2} m/s",
+            s.forward, s.left, s.turn, s.height, s.roll, s.pitch, s.yaw, s.speed_mps
+        ))
+        .monospace()
+        .small(),
+    );
+    if let Some(e) = &out.error {
+        ui.colored_label(CLAMP_RED, format!("rejected: {e}"));
+    }
+    toggle
+}
+
+/// The seed's six sliders, in `Steering::from_seed` order, plus the speed.
+fn sliders(ui: &mut egui::Ui, controls: &mut Controls) {
+    ui.label(RichText::new("steering (the seed's sliders)").strong());
+    let s = &mut controls.steering;
+    let mut changed = false;
+    for (name, value) in [
+        ("roll", &mut s.roll),
+        ("turn", &mut s.turn),
+        ("pitch", &mut s.pitch),
+        ("forward", &mut s.forward),
+        ("height", &mut s.height),
+        ("left", &mut s.left),
+    ] {
+        changed |= ui
+            .add(
+                egui::Slider::new(value, -1.0..=1.0)
+                    .text(name)
+                    .fixed_decimals(2),
+            )
+            .changed();
+    }
+    changed |= ui
+        .add(
+            egui::Slider::new(&mut s.speed_mps, 0.0..=0.4)
+                .text("speed m/s")
+                .fixed_decimals(2),
+        )
+        .changed();
+    if changed && s.wants_motion() {
+        controls.mode = quadwalk_core::Mode::Walk;
+    }
+}
+
+fn replay_controls(ui: &mut egui::Ui, player: &mut Player) {
+    ui.label(RichText::new("replay").strong());
+    ui.horizontal(|ui| {
+        if ui
+            .button(if player.paused { "play" } else { "pause" })
+            .clicked()
+        {
+            player.paused = !player.paused;
+        }
+        if ui.button("restart").clicked() {
+            player.seek(0.0);
+        }
+    });
+    let mut t = player.time_s();
+    let end = player.duration_s();
+    if ui
+        .add(
+            egui::Slider::new(&mut t, 0.0..=end)
+                .text("time s")
+                .fixed_decimals(2),
+        )
+        .changed()
+    {
+        player.seek(t);
+    }
+    ui.add(
+        egui::Slider::new(&mut player.speed, 0.05..=8.0)
+            .logarithmic(true)
+            .text("speed x")
+            .fixed_decimals(2),
+    );
+}
+
+fn joints(ui: &mut egui::Ui, out: &TickOutput) {
+    ui.label(RichText::new("joints (deg, red = clamped)").strong());
+    egui::Grid::new("joints").num_columns(4).show(ui, |ui| {
+        ui.label("");
+        for j in ["coax", "femur", "tibia"] {
+            ui.label(j);
+        }
+        ui.end_row();
+        for leg in LegId::ALL {
+            ui.colored_label(leg_color32(leg), leg.short_name());
+            for joint in Joint::ALL {
+                let cmd = out.joint(leg, joint);
+                let text =
+                    RichText::new(format!("{:+7.1}", cmd.angle_rad.to_degrees())).monospace();
+                if cmd.clamp.is_clamped() {
+                    ui.label(text.color(CLAMP_RED))
+                        .on_hover_text(format!("clamped {:?}", cmd.clamp));
+                } else {
+                    ui.label(text);
+                }
+            }
+            ui.end_row();
+        }
+    });
+}
+
+fn help(ui: &mut egui::Ui, mode: &HudMode<'_>) {
+    let replay: &[(&str, &str)] = &[
+        ("Space", "pause / play"),
+        ("Left / Right", "seek -1 s / +1 s"),
+        ("Up / Down", "speed x2 / x0.5"),
+        ("H", "restart"),
+        ("Esc", "quit"),
+        ("Tab", "hide / show the HUD"),
+        ("mouse", "drag: orbit, right drag: pan, wheel: zoom"),
+    ];
+    let keys = if matches!(mode, HudMode::Replay(_)) {
+        replay
+    } else {
+        KEY_HELP
+    };
+    egui::Grid::new("help").num_columns(2).show(ui, |ui| {
+        for (k, v) in keys {
+            ui.monospace(*k);
+            ui.label(*v);
+            ui.end_row();
+        }
+    });
+}
+
+/// Most points per plotted line (the history is decimated to it: tessellating thousands of
+/// points per line each frame would cost more than the whole 3D view).
+pub const MAX_PLOT_POINTS: usize = 200;
+
+fn plots(ui: &mut egui::Ui, history: &History) {
+    let step = history.samples().len().div_ceil(MAX_PLOT_POINTS).max(1);
+    let width = ui.available_width();
+    let height = ui.available_height();
+    ui.horizontal(|ui| {
+        Plot::new("joint angles")
+            .width(width * 0.62)
+            .height(height)
+            .legend(Legend::default())
+            .allow_drag(false)
+            .allow_zoom(false)
+            .allow_scroll(false)
+            .y_axis_label("joint deg")
+            .show(ui, |plot| {
+                for leg in LegId::ALL {
+                    for joint in Joint::ALL {
+                        let k = leg.index() * 3 + joint.index();
+                        let points: PlotPoints<'_> = history
+                            .samples()
+                            .step_by(step)
+                            .map(|s| [s.t_s, f64::from(s.angles_deg[k])])
+                            .collect();
+                        plot.line(
+                            Line::new(leg.joint_name(joint), points)
+                                .color(
+                                    leg_color32(leg)
+                                        .gamma_multiply([1.0, 0.75, 0.5][joint.index()]),
+                                )
+                                .width(1.2),
+                        );
+                    }
+                }
+            });
+        Plot::new("margin")
+            .width(ui.available_width())
+            .height(height)
+            .allow_drag(false)
+            .allow_zoom(false)
+            .allow_scroll(false)
+            .include_y(0.0)
+            .y_axis_label("margin mm")
+            .show(ui, |plot| {
+                let points: PlotPoints<'_> = history
+                    .samples()
+                    .step_by(step)
+                    .filter(|s| s.margin_mm.is_finite())
+                    .map(|s| [s.t_s, f64::from(s.margin_mm)])
+                    .collect();
+                plot.line(
+                    Line::new("stability margin", points)
+                        .color(Color32::LIGHT_GREEN)
+                        .width(1.5),
+                );
+            });
+    });
+}
+
+/// Runs the HUD for one frame on `ctx` with `input`; returns the HUD's result and the
+/// tessellated frame.
+pub fn run(
+    ctx: &egui::Context,
+    input: egui::RawInput,
+    info: &HudInfo<'_>,
+    mode: &mut HudMode<'_>,
+) -> (HudResult, egui::FullOutput) {
+    let mut result = HudResult {
+        scene_rect: [0.0; 4],
+        toggle_log: false,
+    };
+    let output = ctx.run_ui(input, |ui| {
+        result = show(ui, info, mode);
+    });
+    (result, output)
+}
+
+/// Raw input for an offscreen frame of `width` × `height` pixels at 1 pixel per point.
+pub fn offscreen_input(width: u32, height: u32, time_s: f64) -> egui::RawInput {
+    egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(
+            egui::Pos2::ZERO,
+            egui::vec2(width as f32, height as f32),
+        )),
+        time: Some(time_s),
+        focused: true,
+        ..Default::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quadwalk_core::{Body, Command, RobotConfig};
+
+    #[test]
+    fn the_hud_leaves_the_scene_its_rectangle_and_draws_without_a_gpu() {
+        let mut body = Body::new(RobotConfig::SEED).unwrap();
+        let out = body.tick(0.01, &Command::STAND);
+        let mut history = History::new(5.0);
+        history.push(0.01, &out);
+        let info = HudInfo {
+            out: &out,
+            time_s: 0.01,
+            rate_hz: 100,
+            fps: 60.0,
+            log: "off",
+            source: "test",
+            gpu: "none",
+            history: &history,
+        };
+        let ctx = egui::Context::default();
+        let mut controls = Controls::default();
+        let mut last = None;
+        // egui lays out over two passes; run a few frames.
+        for frame in 0..3 {
+            let (r, full) = run(
+                &ctx,
+                offscreen_input(1280, 720, f64::from(frame) / 60.0),
+                &info,
+                &mut HudMode::Live(&mut controls),
+            );
+            let mut full = full;
+            full.textures_delta.clear();
+            let prims = ctx.tessellate(full.shapes, full.pixels_per_point);
+            assert!(!prims.is_empty());
+            last = Some(r);
+        }
+        let r = last.unwrap();
+        assert!((r.scene_rect[0] - PANEL_WIDTH).abs() < 20.0, "{r:?}");
+        assert!(r.scene_rect[3] < 720.0 - PLOT_HEIGHT + 1.0, "{r:?}");
+        assert!(!r.toggle_log);
+    }
+}

@@ -1,0 +1,450 @@
+//! The viewer's one link to `quadwalk-log`: the log session of a run (start, stop, record, the
+//! HUD's status line) and the conversion of a recorded log back into ticks for the replay.
+//!
+//! A replayed tick is rebuilt as a [`TickOutput`] so that the scene and the HUD treat live and
+//! recorded runs alike. The log has the joint angles, feet, COM, margin and the body's world
+//! pose, but not the footprint frame's pose; so the legs are recomputed by forward kinematics
+//! from the logged joint positions, and a replayed tick's footprint frame *is* the world frame:
+//! `world_from_footprint` is the identity and the support polygon is the hull of the stance
+//! feet's ground points in the world.
+
+use nalgebra::Translation3;
+use quadwalk_core::{
+    BodyState, Clamp, Command, FootState, Gait, Isometry3, Joint, JointAngles, JointCommand, LegId,
+    Mode, RobotConfig, Steering, SupportPolygon, TickOutput, UnitQuaternion, Vector2, Vector3,
+    forward_kinematics,
+};
+use quadwalk_log::{CommandMsg, LogReader, Recorder, RobotInfo, TickRecord};
+use std::path::{Path, PathBuf};
+
+/// The robot as the log records it.
+#[derive(Clone, Debug)]
+pub struct LogRobot {
+    /// Robot name.
+    pub name: String,
+    /// URDF text.
+    pub urdf: String,
+    /// Calibration TOML text.
+    pub calibration: String,
+}
+
+impl LogRobot {
+    fn info(&self) -> RobotInfo<'_> {
+        RobotInfo {
+            name: &self.name,
+            urdf: &self.urdf,
+            calibration: &self.calibration,
+            software_version: concat!("quadwalk-viewer ", env!("CARGO_PKG_VERSION")),
+        }
+    }
+}
+
+/// `logs/<UTC timestamp>.mcap` under `dir`, e.g. `logs/2025-12-12T09-50-00Z.mcap`.
+pub fn timestamped_path(dir: &Path) -> PathBuf {
+    let now = time::OffsetDateTime::now_utc();
+    let format =
+        time::macros::format_description!("[year]-[month]-[day]T[hour]-[minute]-[second]Z");
+    let stamp = now
+        .format(&format)
+        .unwrap_or_else(|_| now.unix_timestamp().to_string());
+    let mut path = dir.join(format!("{stamp}.mcap"));
+    // Two logs in the same second get a suffix.
+    let mut n = 2;
+    while path.exists() {
+        path = dir.join(format!("{stamp}-{n}.mcap"));
+        n += 1;
+    }
+    path
+}
+
+/// Creates a recorder at `path` (and its folder).
+pub fn create(path: &Path, robot: &LogRobot, config: &RobotConfig) -> Result<Recorder, String> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("{}: cannot create the log folder: {e}", dir.display()))?;
+    }
+    Recorder::create(path, &robot.info(), config).map_err(|e| e.to_string())
+}
+
+/// A window's log: on or off (the L key), always finished on stop and on drop.
+pub struct LogSession {
+    recorder: Option<Recorder>,
+    robot: LogRobot,
+    config: RobotConfig,
+    /// Folder of new logs (the folder of `--log FILE`, or `logs/`).
+    dir: PathBuf,
+    /// The first log's path (`--log FILE`), used once.
+    first: Option<PathBuf>,
+    last_command: Option<Command>,
+    status: String,
+    autostart: bool,
+}
+
+impl LogSession {
+    /// A session writing to `first` (or a timestamped file in `dir`) when started.
+    pub fn new(robot: LogRobot, config: RobotConfig, dir: PathBuf, first: Option<PathBuf>) -> Self {
+        LogSession {
+            recorder: None,
+            robot,
+            config,
+            dir,
+            first,
+            last_command: None,
+            status: "off".to_owned(),
+            autostart: true,
+        }
+    }
+
+    /// Do not start logging with the window (`--no-log`); L still starts a log.
+    pub fn disable_autostart(&mut self) {
+        self.autostart = false;
+        self.status = "off (L starts a log)".to_owned();
+    }
+
+    /// True unless [`LogSession::disable_autostart`] was called.
+    pub fn autostart(&self) -> bool {
+        self.autostart
+    }
+
+    /// True while recording.
+    pub fn is_on(&self) -> bool {
+        self.recorder.is_some()
+    }
+
+    /// The HUD's status line.
+    pub fn status(&self) -> &str {
+        &self.status
+    }
+
+    /// The file being written, if any.
+    pub fn path(&self) -> Option<&Path> {
+        self.recorder.as_ref().map(Recorder::path)
+    }
+
+    /// Starts a new log file.
+    pub fn start(&mut self) -> Result<(), String> {
+        self.stop()?;
+        let path = self
+            .first
+            .take()
+            .unwrap_or_else(|| timestamped_path(&self.dir));
+        let rec = create(&path, &self.robot, &self.config)?;
+        self.status = format!("recording {}", path.display());
+        self.recorder = Some(rec);
+        self.last_command = None;
+        Ok(())
+    }
+
+    /// Finishes the current log, if any.
+    pub fn stop(&mut self) -> Result<(), String> {
+        if let Some(mut rec) = self.recorder.take() {
+            let ticks = rec.ticks_recorded();
+            let path = rec.path().display().to_string();
+            rec.finish().map_err(|e| e.to_string())?;
+            self.status = format!("off (wrote {ticks} ticks to {path})");
+        }
+        Ok(())
+    }
+
+    /// Starts or stops.
+    pub fn toggle(&mut self) -> Result<(), String> {
+        if self.is_on() {
+            self.stop()
+        } else {
+            self.start()
+        }
+    }
+
+    /// Records a tick, and the command when it changed since the last one recorded.
+    pub fn record(
+        &mut self,
+        time_ns: u64,
+        command: &Command,
+        out: &TickOutput,
+    ) -> Result<(), String> {
+        let Some(rec) = self.recorder.as_mut() else {
+            return Ok(());
+        };
+        if self.last_command != Some(*command) {
+            rec.record_command(time_ns, command)
+                .map_err(|e| e.to_string())?;
+            self.last_command = Some(*command);
+        }
+        rec.record_tick(time_ns, out).map_err(|e| e.to_string())
+    }
+}
+
+impl Drop for LogSession {
+    fn drop(&mut self) {
+        let _ = self.stop();
+    }
+}
+
+/// One replayed tick.
+#[derive(Clone, Debug)]
+pub struct ReplayFrame {
+    /// Log time, seconds from the log's first tick.
+    pub time_s: f64,
+    /// The tick, rebuilt (see the module docs).
+    pub out: TickOutput,
+}
+
+/// A log read for replay.
+pub struct Replay {
+    /// The ticks, in order.
+    pub frames: Vec<ReplayFrame>,
+    /// The robot the log names, when its files still parse.
+    pub robot_name: String,
+    /// The control rate estimated from the tick times, Hz.
+    pub rate_hz: u32,
+}
+
+fn body_state(name: &str) -> BodyState {
+    match name {
+        "home" => BodyState::Home,
+        "moving" => BodyState::Moving,
+        "starting" => BodyState::Starting,
+        "walking" => BodyState::Walking,
+        "stopping" => BodyState::Stopping,
+        _ => BodyState::Standing,
+    }
+}
+
+fn command_from_msg(m: &CommandMsg) -> Command {
+    let s = &m.steering;
+    Command {
+        steering: Steering {
+            forward: s.forward,
+            left: s.left,
+            turn: s.turn,
+            height: s.height,
+            roll: s.roll,
+            pitch: s.pitch,
+            yaw: s.yaw,
+            shift_x: s.shift_x,
+            shift_y: s.shift_y,
+            speed_mps: s.speed,
+            ramp: s.ramp,
+            slew_per_s: s.slew,
+        },
+        gait: Gait::from_name(&m.gait).unwrap_or(Gait::Custom(m.gait_offsets)),
+        mode: match m.mode.as_ref() {
+            "stand" => Mode::Stand,
+            "home" => Mode::Home,
+            _ => Mode::Walk,
+        },
+    }
+}
+
+/// Rebuilds one tick from its record (see the module docs), with `command` the last command
+/// received by then.
+pub fn tick_from_record(
+    config: &RobotConfig,
+    record: &TickRecord,
+    command: &Command,
+) -> Result<TickOutput, String> {
+    let jc = &record.joint_commands;
+    let bs = &record.body_state;
+    if jc.joints.len() != 12 {
+        return Err(format!(
+            "tick {}: {} joints, expected 12",
+            jc.tick,
+            jc.joints.len()
+        ));
+    }
+    let mut joints = [[JointCommand::default(); 3]; 4];
+    let mut legs =
+        [forward_kinematics(&config.geometry, LegId::LeftFront, &JointAngles::default()); 4];
+    for leg in LegId::ALL {
+        let mut angles = JointAngles::default();
+        for joint in Joint::ALL {
+            let k = leg.index() * 3 + joint.index();
+            let m = &jc.joints[k];
+            let servo = config.servo(leg, joint);
+            let clamp = if !m.clamped {
+                Clamp::None
+            } else if m.servo_degrees >= 0.5 * (servo.min_deg + servo.max_deg) {
+                Clamp::High
+            } else {
+                Clamp::Low
+            };
+            joints[leg.index()][joint.index()] = JointCommand {
+                channel: m.channel,
+                angle_rad: m.position,
+                servo_deg: m.servo_degrees,
+                pulse_ticks: m.pulse,
+                clamp,
+            };
+            angles.set(joint, m.position);
+        }
+        legs[leg.index()] = forward_kinematics(&config.geometry, leg, &angles);
+    }
+    let p = bs.pose.position;
+    let q = bs.pose.orientation;
+    let rotation =
+        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]));
+    let world_from_body = Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), rotation);
+    let mut feet = [FootState {
+        position_m: Vector3::zeros(),
+        target_m: Vector3::zeros(),
+        target_in_footprint_m: Vector3::zeros(),
+        phase: 0.0,
+        stance: true,
+        reachable: true,
+    }; 4];
+    let mut ground = Vec::with_capacity(4);
+    for (i, foot) in feet.iter_mut().enumerate() {
+        foot.position_m = legs[i].foot;
+        if let Some(m) = bs.feet.get(i) {
+            foot.target_m = Vector3::from(m.target);
+            foot.phase = m.phase;
+            foot.stance = m.stance;
+            foot.reachable = m.reachable;
+        }
+        let world = world_from_body.transform_point(&legs[i].foot.into()).coords;
+        foot.target_in_footprint_m = world;
+        if foot.stance {
+            ground.push(world.xy());
+        }
+    }
+    let com_m = Vector3::from(bs.com);
+    let com_world = world_from_body.transform_point(&com_m.into()).coords;
+    Ok(TickOutput {
+        tick: jc.tick,
+        state: body_state(&bs.state),
+        gait: Gait::from_name(&bs.gait).unwrap_or(command.gait),
+        phase: bs.phase,
+        steering: command.steering,
+        joints,
+        legs,
+        feet,
+        com_m,
+        com_ground_m: com_world.xy(),
+        support: SupportPolygon::hull(&ground),
+        stability_margin_m: bs.stability_margin,
+        compensation_m: Vector2::from(bs.compensation),
+        world_from_body,
+        world_from_footprint: Isometry3::identity(),
+        ground_speed_mps: bs.ground_speed,
+        yaw_rate_rps: 0.0,
+        error: None,
+    })
+}
+
+/// Reads a log for replay. `fallback` is the configuration used for forward kinematics when
+/// the robot files in the log do not parse.
+pub fn load_replay(path: &Path, fallback: &RobotConfig) -> Result<Replay, String> {
+    let reader = LogReader::recover(path).map_err(|e| e.to_string())?;
+    let meta = reader.robot();
+    let (config, robot_name) = match quadwalk_model::Robot::from_strs(
+        &meta.urdf,
+        "log /robot_description",
+        &meta.calibration,
+        "log calibration",
+    ) {
+        Ok(robot) => (robot.config, robot.name),
+        Err(_) => (*fallback, format!("{} (default geometry)", meta.name)),
+    };
+    let mut commands: Vec<(u64, Command)> = Vec::new();
+    for c in reader.commands() {
+        let c = c.map_err(|e| e.to_string())?;
+        commands.push((c.time_ns, command_from_msg(&c.message)));
+    }
+    let mut frames = Vec::new();
+    let mut next_command = 0;
+    let mut command = Command::STAND;
+    let mut t0 = None;
+    for record in reader.ticks() {
+        let record = record.map_err(|e| e.to_string())?;
+        while next_command < commands.len() && commands[next_command].0 <= record.time_ns {
+            command = commands[next_command].1;
+            next_command += 1;
+        }
+        let out = tick_from_record(&config, &record, &command)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let start = *t0.get_or_insert(record.time_ns);
+        frames.push(ReplayFrame {
+            time_s: record.time_ns.saturating_sub(start) as f64 * 1e-9,
+            out,
+        });
+    }
+    if frames.is_empty() {
+        return Err(format!("{}: the log has no ticks", path.display()));
+    }
+    let rate_hz = match (frames.first(), frames.last()) {
+        (Some(a), Some(b)) if frames.len() > 1 && b.time_s > a.time_s => {
+            ((frames.len() - 1) as f64 / (b.time_s - a.time_s)).round() as u32
+        }
+        _ => 100,
+    };
+    Ok(Replay {
+        frames,
+        robot_name,
+        rate_hz,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quadwalk_log::{BodyStateMsg, JointCommandsMsg};
+
+    #[test]
+    fn a_tick_survives_the_log_round_trip() {
+        let config = RobotConfig::SEED;
+        let mut body = quadwalk_core::Body::new(config).unwrap();
+        let walk = Command {
+            steering: Steering {
+                forward: 1.0,
+                ..Steering::STAND
+            },
+            ..Command::STAND
+        };
+        let mut out = body.tick(0.01, &walk);
+        for _ in 0..150 {
+            out = body.tick(0.01, &walk);
+        }
+        let record = TickRecord {
+            time_ns: 1_510_000_000,
+            joint_commands: JointCommandsMsg::from_tick(&out),
+            body_state: BodyStateMsg::from_tick(&out),
+        };
+        let back = tick_from_record(&config, &record, &walk).unwrap();
+        assert_eq!(back.tick, out.tick);
+        assert_eq!(back.state, out.state);
+        assert_eq!(back.gait, out.gait);
+        for leg in LegId::ALL {
+            let i = leg.index();
+            assert!((back.legs[i].tibia - out.legs[i].tibia).norm() < 1e-6);
+            assert!((back.legs[i].foot - out.legs[i].foot).norm() < 1e-6);
+            assert_eq!(back.feet[i].stance, out.feet[i].stance);
+            for j in 0..3 {
+                assert_eq!(back.joints[i][j].angle_rad, out.joints[i][j].angle_rad);
+                assert_eq!(
+                    back.joints[i][j].clamp.is_clamped(),
+                    out.joints[i][j].clamp.is_clamped()
+                );
+            }
+        }
+        let wb = |o: &TickOutput| o.world_from_body.translation.vector;
+        assert!((wb(&back) - wb(&out)).norm() < 1e-6);
+        // The support polygon is the same hull, placed in the world.
+        assert_eq!(back.support.points().len(), out.support.points().len());
+        let com_world = out
+            .world_from_body
+            .transform_point(&out.com_m.into())
+            .coords;
+        assert!((back.com_ground_m - com_world.xy()).norm() < 1e-6);
+    }
+
+    #[test]
+    fn timestamped_paths_are_in_the_folder_and_unique() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = timestamped_path(dir.path());
+        assert_eq!(a.parent(), Some(dir.path()));
+        assert!(a.to_string_lossy().ends_with("Z.mcap"));
+        std::fs::write(&a, b"x").unwrap();
+        let b = timestamped_path(dir.path());
+        assert_ne!(a, b);
+    }
+}

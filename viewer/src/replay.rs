@@ -1,0 +1,192 @@
+//! The replay player: a log's ticks on a clock that can pause, seek and run at any speed. Pure:
+//! the window passes wall time and keys.
+
+use crate::input::Key;
+use crate::logio::ReplayFrame;
+use std::ops::Range;
+
+/// Slowest and fastest playback.
+pub const SPEED_RANGE: (f64, f64) = (0.05, 8.0);
+
+/// What one [`Player::advance`] moved over.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Step {
+    /// The clock jumped (a seek, or backwards): trails and plots start over.
+    pub reset: bool,
+    /// The frames newly reached, in order (the last one is on screen).
+    pub frames: Range<usize>,
+}
+
+/// Plays [`ReplayFrame`]s.
+#[derive(Clone, Debug)]
+pub struct Player {
+    frames: Vec<ReplayFrame>,
+    index: usize,
+    time_s: f64,
+    /// Playback speed (1 = real time).
+    pub speed: f64,
+    /// Paused.
+    pub paused: bool,
+    jumped: bool,
+}
+
+impl Player {
+    /// A player at the first frame; `None` without frames.
+    pub fn new(frames: Vec<ReplayFrame>) -> Option<Player> {
+        if frames.is_empty() {
+            return None;
+        }
+        let time_s = frames[0].time_s;
+        Some(Player {
+            frames,
+            index: 0,
+            time_s,
+            speed: 1.0,
+            paused: false,
+            jumped: true,
+        })
+    }
+
+    /// The frame on screen.
+    pub fn current(&self) -> &ReplayFrame {
+        &self.frames[self.index.min(self.frames.len() - 1)]
+    }
+
+    /// Every frame.
+    pub fn frames(&self) -> &[ReplayFrame] {
+        &self.frames
+    }
+
+    /// The playback clock, seconds.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// The log's length, seconds.
+    pub fn duration_s(&self) -> f64 {
+        self.frames.last().map_or(0.0, |f| f.time_s)
+    }
+
+    /// True at the last frame.
+    pub fn at_end(&self) -> bool {
+        self.index + 1 >= self.frames.len()
+    }
+
+    /// Moves the clock to `t_s` (clamped to the log).
+    pub fn seek(&mut self, t_s: f64) {
+        let t = if t_s.is_finite() { t_s } else { 0.0 };
+        self.time_s = t.clamp(0.0, self.duration_s());
+        self.index = self.index_at(self.time_s);
+        self.jumped = true;
+    }
+
+    fn index_at(&self, t_s: f64) -> usize {
+        // The last frame at or before t.
+        self.frames
+            .partition_point(|f| f.time_s <= t_s + 1e-9)
+            .saturating_sub(1)
+    }
+
+    /// Advances the clock by `wall_s` seconds of wall time times the speed.
+    pub fn advance(&mut self, wall_s: f64) -> Step {
+        let before = self.index;
+        if !self.paused && wall_s.is_finite() && wall_s > 0.0 {
+            self.time_s = (self.time_s + wall_s * self.speed).min(self.duration_s());
+            self.index = self.index_at(self.time_s);
+        }
+        let reset = std::mem::take(&mut self.jumped);
+        if reset {
+            // Replay a second of history so trails and plots are not empty after a seek.
+            let from = self.index_at(self.time_s - 1.0);
+            return Step {
+                reset,
+                frames: from..self.index + 1,
+            };
+        }
+        Step {
+            reset,
+            frames: before + 1..self.index + 1,
+        }
+    }
+
+    /// A replay key: Space pauses, ←/→ seek by a second, ↑/↓ double or halve the speed, H
+    /// restarts. Returns true when the key was used.
+    pub fn key(&mut self, key: Key) -> bool {
+        match key {
+            Key::Space => self.paused = !self.paused,
+            Key::Left => self.seek(self.time_s - 1.0),
+            Key::Right => self.seek(self.time_s + 1.0),
+            Key::Up => self.speed = (self.speed * 2.0).min(SPEED_RANGE.1),
+            Key::Down => self.speed = (self.speed * 0.5).max(SPEED_RANGE.0),
+            Key::H => self.seek(0.0),
+            _ => return false,
+        }
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quadwalk_core::{Body, Command, RobotConfig};
+
+    fn frames(n: usize) -> Vec<ReplayFrame> {
+        let mut body = Body::new(RobotConfig::SEED).unwrap();
+        (0..n)
+            .map(|i| ReplayFrame {
+                time_s: i as f64 * 0.01,
+                out: body.tick(0.01, &Command::STAND),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn plays_in_real_time_and_stops_at_the_end() {
+        let mut p = Player::new(frames(201)).unwrap();
+        let first = p.advance(0.0);
+        assert!(first.reset);
+        assert_eq!(first.frames, 0..1);
+        let s = p.advance(0.5);
+        assert!(!s.reset);
+        assert_eq!(s.frames, 1..51);
+        assert_eq!(p.current().out.tick, 51);
+        p.advance(10.0);
+        assert!(p.at_end());
+        assert_eq!(p.time_s(), 2.0);
+    }
+
+    #[test]
+    fn pause_speed_and_seek() {
+        let mut p = Player::new(frames(201)).unwrap();
+        p.advance(0.0);
+        assert!(p.key(Key::Space));
+        assert_eq!(p.advance(1.0).frames, 1..1, "paused");
+        p.key(Key::Space);
+        p.key(Key::Up);
+        assert_eq!(p.speed, 2.0);
+        p.advance(0.25);
+        assert!((p.time_s() - 0.5).abs() < 1e-9);
+        p.key(Key::Right);
+        let s = p.advance(0.0);
+        assert!(s.reset);
+        assert_eq!(p.current().time_s, 1.5);
+        assert_eq!(s.frames.end, 151);
+        p.key(Key::H);
+        p.advance(0.0);
+        assert_eq!(p.time_s(), 0.0);
+        p.seek(f64::NAN);
+        assert_eq!(p.time_s(), 0.0);
+        p.seek(99.0);
+        assert!(p.at_end());
+        for _ in 0..20 {
+            p.key(Key::Down);
+        }
+        assert_eq!(p.speed, SPEED_RANGE.0);
+        assert!(!p.key(Key::W));
+    }
+
+    #[test]
+    fn an_empty_log_has_no_player() {
+        assert!(Player::new(Vec::new()).is_none());
+    }
+}

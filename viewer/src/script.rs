@@ -1,0 +1,574 @@
+//! Headless scripts: a TOML list of timed commands (DESIGN §6), parsed and validated up front.
+//!
+//! ```toml
+//! duration = 30.0            # seconds of simulated time
+//! rate = 100                 # control ticks per second (optional: --rate, default 100)
+//! [settings]                 # optional overrides of the robot's gait parameters
+//! stance_fraction = 0.75
+//! com_compensation = false
+//! [[command]]
+//! t = 0.0
+//! gait = "walk"
+//! steer = { speed = 0.2, forward = 1.0 }
+//! [[command]]
+//! t = 20.0
+//! action = "stand"           # "stand", "home" or "walk" (the default)
+//! ```
+//!
+//! Each `[[command]]` changes the running command at time `t`: `gait` switches the gait, `steer`
+//! replaces the whole steering (inputs it leaves out take [`Steering::STAND`]'s values) and
+//! `action` sets the mode (`walk` unless given). What an entry leaves out stays as it was.
+//!
+//! Every problem is reported as one [`ScriptError`], `FILE:LINE: message`, with the line taken
+//! from the TOML span of the offending key or value. Unknown keys are errors.
+
+use quadwalk_core::{Command, Gait, Input, MAX_DT_S, Mode, RobotConfig, Steering, SteeringError};
+use serde::Deserialize;
+use std::fmt;
+use toml::Spanned;
+
+/// The longest script accepted, seconds of simulated time (a day).
+pub const MAX_DURATION_S: f64 = 86_400.0;
+
+/// The highest control rate accepted, Hz.
+pub const MAX_RATE_HZ: u32 = 10_000;
+
+/// The lowest control rate accepted, Hz: the core accepts time steps up to [`MAX_DT_S`].
+pub fn min_rate_hz() -> u32 {
+    (1.0 / MAX_DT_S).ceil() as u32
+}
+
+/// A parsed, validated script.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Script {
+    /// Simulated time to run, seconds.
+    pub duration_s: f64,
+    /// Control rate from the script, when it gives one.
+    pub rate_hz: Option<u32>,
+    /// The robot's configuration with the script's `[settings]` applied.
+    pub config: RobotConfig,
+    /// The timed commands, in time order, each the full command from its time on.
+    pub commands: Vec<TimedCommand>,
+}
+
+/// The command in force from `t_s` on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimedCommand {
+    /// Start time, seconds.
+    pub t_s: f64,
+    /// The full command.
+    pub command: Command,
+}
+
+impl Script {
+    /// Number of control ticks at `rate_hz`.
+    pub fn ticks(&self, rate_hz: u32) -> u64 {
+        (self.duration_s * f64::from(rate_hz)).round() as u64
+    }
+
+    /// The command in force at time `t_s` (standing before the first entry).
+    pub fn command_at(&self, t_s: f64) -> Command {
+        // A tick at `t` sees every entry whose time it has reached (with a little slack for
+        // `i / rate` rounding).
+        self.commands
+            .iter()
+            .take_while(|c| c.t_s <= t_s + 1e-9)
+            .last()
+            .map_or(Command::STAND, |c| c.command)
+    }
+}
+
+/// A problem in a script: which file, which line, what.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ScriptError {
+    /// The file name as given.
+    pub file: String,
+    /// 1-based line number.
+    pub line: usize,
+    /// What is wrong, one line.
+    pub message: String,
+}
+
+impl fmt::Display for ScriptError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}: {}", self.file, self.line, self.message)
+    }
+}
+
+impl std::error::Error for ScriptError {}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScript {
+    duration: Spanned<f64>,
+    rate: Option<Spanned<i64>>,
+    settings: Option<Spanned<RawSettings>>,
+    #[serde(default)]
+    command: Vec<Spanned<RawCommand>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSettings {
+    stance_fraction: Option<f32>,
+    com_compensation: Option<bool>,
+    stride_m: Option<f32>,
+    swing_height_front_m: Option<f32>,
+    swing_height_rear_m: Option<f32>,
+    max_turn_radius_m: Option<f32>,
+    min_turn_radius_m: Option<f32>,
+    max_speed_mps: Option<f32>,
+    stability_margin_m: Option<f32>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCommand {
+    t: Spanned<f64>,
+    gait: Option<Spanned<String>>,
+    steer: Option<Spanned<RawSteer>>,
+    action: Option<Spanned<String>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSteer {
+    forward: Option<f32>,
+    left: Option<f32>,
+    turn: Option<f32>,
+    height: Option<f32>,
+    roll: Option<f32>,
+    pitch: Option<f32>,
+    yaw: Option<f32>,
+    shift_x: Option<f32>,
+    shift_y: Option<f32>,
+    speed: Option<f32>,
+    ramp: Option<f32>,
+    slew: Option<f32>,
+}
+
+impl RawSteer {
+    fn steering(&self) -> Steering {
+        let d = Steering::STAND;
+        Steering {
+            forward: self.forward.unwrap_or(d.forward),
+            left: self.left.unwrap_or(d.left),
+            turn: self.turn.unwrap_or(d.turn),
+            height: self.height.unwrap_or(d.height),
+            roll: self.roll.unwrap_or(d.roll),
+            pitch: self.pitch.unwrap_or(d.pitch),
+            yaw: self.yaw.unwrap_or(d.yaw),
+            shift_x: self.shift_x.unwrap_or(d.shift_x),
+            shift_y: self.shift_y.unwrap_or(d.shift_y),
+            speed_mps: self.speed.unwrap_or(d.speed_mps),
+            ramp: self.ramp.unwrap_or(d.ramp),
+            slew_per_s: self.slew.unwrap_or(d.slew_per_s),
+        }
+    }
+}
+
+/// The script key of a steering input.
+pub fn steer_key(input: Input) -> &'static str {
+    match input {
+        Input::Forward => "forward",
+        Input::Left => "left",
+        Input::Turn => "turn",
+        Input::Height => "height",
+        Input::Roll => "roll",
+        Input::Pitch => "pitch",
+        Input::Yaw => "yaw",
+        Input::ShiftX => "shift_x",
+        Input::ShiftY => "shift_y",
+        Input::Speed => "speed",
+        Input::Ramp => "ramp",
+        Input::Slew => "slew",
+    }
+}
+
+/// A steering error in the script's words, e.g. `steer.turn is out of range [-1, 1]`.
+pub fn describe_steering_error(error: SteeringError, max_speed_mps: f32) -> String {
+    match error {
+        SteeringError::NotFinite(input) => format!("steer.{} is not finite", steer_key(input)),
+        SteeringError::OutOfRange(input) => {
+            let range = match input {
+                Input::Speed => format!("[0, {max_speed_mps}] m/s"),
+                Input::Ramp => "[0, 1]".to_owned(),
+                Input::Slew => "(0, inf) per second".to_owned(),
+                _ => "[-1, 1]".to_owned(),
+            };
+            format!("steer.{} is out of range {range}", steer_key(input))
+        }
+    }
+}
+
+/// The 1-based line of byte offset `offset` in `text`.
+fn line_of(text: &str, offset: usize) -> usize {
+    let end = offset.min(text.len());
+    text.as_bytes()[..end]
+        .iter()
+        .filter(|b| **b == b'\n')
+        .count()
+        + 1
+}
+
+/// Parses and validates a script. `file` names it in errors; `base` is the robot the script
+/// runs on (its `[settings]` are applied to a copy).
+pub fn parse(text: &str, file: &str, base: &RobotConfig) -> Result<Script, ScriptError> {
+    let err = |offset: usize, message: String| ScriptError {
+        file: file.to_owned(),
+        line: line_of(text, offset),
+        message,
+    };
+    let raw: RawScript = toml::from_str(text).map_err(|e| {
+        let offset = e.span().map_or(0, |s| s.start);
+        // toml's messages are one line; keep only that line in any case.
+        let message = e.message().lines().next().unwrap_or("invalid TOML").trim();
+        err(offset, message.to_owned())
+    })?;
+
+    let duration_s = *raw.duration.get_ref();
+    if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= MAX_DURATION_S) {
+        return Err(err(
+            raw.duration.span().start,
+            format!("duration must be in (0, {MAX_DURATION_S}] seconds, not {duration_s}"),
+        ));
+    }
+    let rate_hz = match &raw.rate {
+        None => None,
+        Some(rate) => {
+            let value = *rate.get_ref();
+            let lo = i64::from(min_rate_hz());
+            if !(lo..=i64::from(MAX_RATE_HZ)).contains(&value) {
+                return Err(err(
+                    rate.span().start,
+                    format!("rate must be an integer in [{lo}, {MAX_RATE_HZ}] Hz, not {value}"),
+                ));
+            }
+            u32::try_from(value).ok()
+        }
+    };
+
+    let mut config = *base;
+    if let Some(settings) = &raw.settings {
+        let s = settings.get_ref();
+        let g = &mut config.gait;
+        let set = |slot: &mut f32, v: Option<f32>| {
+            if let Some(v) = v {
+                *slot = v;
+            }
+        };
+        set(&mut g.stance_fraction, s.stance_fraction);
+        set(&mut g.stride_m, s.stride_m);
+        set(&mut g.swing_height_front_m, s.swing_height_front_m);
+        set(&mut g.swing_height_rear_m, s.swing_height_rear_m);
+        set(&mut g.max_turn_radius_m, s.max_turn_radius_m);
+        set(&mut g.min_turn_radius_m, s.min_turn_radius_m);
+        set(&mut g.max_speed_mps, s.max_speed_mps);
+        set(&mut g.stability_margin_m, s.stability_margin_m);
+        if let Some(c) = s.com_compensation {
+            g.com_compensation = c;
+        }
+        config
+            .validate()
+            .map_err(|e| err(settings.span().start, format!("settings: {e}")))?;
+    }
+
+    let mut commands = Vec::with_capacity(raw.command.len());
+    let mut current = Command::STAND;
+    let mut last_t = 0.0f64;
+    for entry in &raw.command {
+        let c = entry.get_ref();
+        let t = *c.t.get_ref();
+        let t_at = c.t.span().start;
+        if !(t.is_finite() && t >= 0.0 && t <= duration_s) {
+            return Err(err(
+                t_at,
+                format!("t = {t} is outside the script's [0, {duration_s}] seconds"),
+            ));
+        }
+        if t < last_t {
+            return Err(err(
+                t_at,
+                format!("t = {t} is earlier than the command before it (t = {last_t})"),
+            ));
+        }
+        last_t = t;
+        if c.gait.is_none() && c.steer.is_none() && c.action.is_none() {
+            return Err(err(
+                entry.span().start,
+                "command has none of gait, steer, action".to_owned(),
+            ));
+        }
+        if let Some(gait) = &c.gait {
+            current.gait = Gait::from_name(gait.get_ref()).ok_or_else(|| {
+                let names: Vec<&str> = Gait::NAMED.iter().map(|g| g.name()).collect();
+                err(
+                    gait.span().start,
+                    format!(
+                        "unknown gait \"{}\", expected one of {}",
+                        gait.get_ref(),
+                        names.join(", ")
+                    ),
+                )
+            })?;
+        }
+        if let Some(steer) = &c.steer {
+            let steering = steer.get_ref().steering();
+            steering.validate(config.gait.max_speed_mps).map_err(|e| {
+                err(
+                    steer.span().start,
+                    describe_steering_error(e, config.gait.max_speed_mps),
+                )
+            })?;
+            current.steering = steering;
+        }
+        current.mode = match &c.action {
+            None => Mode::Walk,
+            Some(action) => match action.get_ref().as_str() {
+                "walk" => Mode::Walk,
+                "stand" => Mode::Stand,
+                "home" => Mode::Home,
+                other => {
+                    return Err(err(
+                        action.span().start,
+                        format!("unknown action \"{other}\", expected walk, stand or home"),
+                    ));
+                }
+            },
+        };
+        commands.push(TimedCommand {
+            t_s: t,
+            command: current,
+        });
+    }
+    Ok(Script {
+        duration_s,
+        rate_hz,
+        config,
+        commands,
+    })
+}
+
+/// Reads and parses a script file; I/O errors name the file too (line 1 unless... there is none).
+pub fn load(path: &std::path::Path, base: &RobotConfig) -> Result<Script, String> {
+    let name = path.display().to_string();
+    let text =
+        std::fs::read_to_string(path).map_err(|e| format!("{name}: cannot read script: {e}"))?;
+    parse(&text, &name, base).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: RobotConfig = RobotConfig::SEED;
+
+    fn ok(text: &str) -> Script {
+        match parse(text, "s.toml", &BASE) {
+            Ok(s) => s,
+            Err(e) => panic!("unexpected error: {e}"),
+        }
+    }
+
+    /// Every error path goes through here: the whole one-line message is checked.
+    fn check_err(text: &str, expected: &str) {
+        match parse(text, "s.toml", &BASE) {
+            Ok(_) => panic!("expected an error: {expected}"),
+            Err(e) => {
+                let got = e.to_string();
+                assert!(!got.contains('\n'), "not one line: {got:?}");
+                assert_eq!(got, expected);
+            }
+        }
+    }
+
+    const DESIGN_EXAMPLE: &str = r#"
+duration = 30.0            # seconds of simulated time
+rate = 100                 # control ticks per second
+[settings]                 # optional overrides of the robot's gait parameters
+stance_fraction = 0.75     # the seed's value
+com_compensation = false
+[[command]]
+t = 0.0
+gait = "walk"
+steer = { speed = 0.2, forward = 1.0 }
+[[command]]
+t = 10.0
+steer = { speed = 0.2, forward = 0.5, turn = 0.5 }
+[[command]]
+t = 20.0
+action = "stand"           # or "home"
+"#;
+
+    #[test]
+    fn the_design_example_parses() {
+        let s = ok(DESIGN_EXAMPLE);
+        assert_eq!(s.duration_s, 30.0);
+        assert_eq!(s.rate_hz, Some(100));
+        assert_eq!(s.ticks(100), 3000);
+        assert_eq!(s.config.gait.stance_fraction, 0.75);
+        assert!(!s.config.gait.com_compensation);
+        assert_eq!(s.commands.len(), 3);
+        let first = s.command_at(0.0);
+        assert_eq!(first.gait, Gait::Walk);
+        assert_eq!(first.steering.forward, 1.0);
+        assert_eq!(first.mode, Mode::Walk);
+        let second = s.command_at(15.0);
+        assert_eq!(second.steering.turn, 0.5);
+        let third = s.command_at(25.0);
+        assert_eq!(third.mode, Mode::Stand);
+        // The stand keeps the steering it had.
+        assert_eq!(third.steering.turn, 0.5);
+    }
+
+    #[test]
+    fn before_the_first_command_the_robot_stands() {
+        let s = ok("duration = 2.0\n[[command]]\nt = 1.0\ngait = \"trot\"\n");
+        assert_eq!(s.command_at(0.5), Command::STAND);
+        assert_eq!(s.command_at(1.0).gait, Gait::Trot);
+        assert_eq!(s.rate_hz, None);
+    }
+
+    #[test]
+    fn the_shipped_example_parses() {
+        let text = include_str!("../scripts/walk.toml");
+        let s = ok(text);
+        assert!(s.commands.len() >= 3);
+    }
+
+    #[test]
+    fn toml_syntax_errors_give_the_line() {
+        check_err(
+            "duration = 1.0\nrate = = 3\n",
+            "s.toml:2: extra `=`, expected nothing",
+        );
+    }
+
+    #[test]
+    fn missing_duration_is_named() {
+        check_err("rate = 100\n", "s.toml:1: missing field `duration`");
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected_everywhere() {
+        check_err(
+            "duration = 1.0\nspeed = 3\n",
+            "s.toml:2: unknown field `speed`, expected one of `duration`, `rate`, `settings`, `command`",
+        );
+        check_err(
+            "duration = 1.0\n[settings]\nstance = 0.8\n",
+            "s.toml:3: unknown field `stance`, expected one of `stance_fraction`, `com_compensation`, `stride_m`, `swing_height_front_m`, `swing_height_rear_m`, `max_turn_radius_m`, `min_turn_radius_m`, `max_speed_mps`, `stability_margin_m`",
+        );
+        check_err(
+            "duration = 1.0\n[[command]]\nt = 0.0\nwhen = 1\n",
+            "s.toml:4: unknown field `when`, expected one of `t`, `gait`, `steer`, `action`",
+        );
+        check_err(
+            "duration = 1.0\n[[command]]\nt = 0.0\nsteer = { fwd = 1.0 }\n",
+            "s.toml:4: unknown field `fwd`, expected one of `forward`, `left`, `turn`, `height`, `roll`, `pitch`, `yaw`, `shift_x`, `shift_y`, `speed`, `ramp`, `slew`",
+        );
+    }
+
+    #[test]
+    fn wrong_types_are_named() {
+        check_err(
+            "duration = \"long\"\n",
+            "s.toml:1: invalid type: string \"long\", expected f64",
+        );
+        check_err(
+            "duration = 1.0\nrate = 100.5\n",
+            "s.toml:2: invalid type: floating point `100.5`, expected i64",
+        );
+    }
+
+    #[test]
+    fn duration_and_rate_are_bounded() {
+        check_err(
+            "duration = -1.0\n",
+            "s.toml:1: duration must be in (0, 86400] seconds, not -1",
+        );
+        check_err(
+            "duration = 1.0\nrate = 5\n",
+            "s.toml:2: rate must be an integer in [20, 10000] Hz, not 5",
+        );
+    }
+
+    #[test]
+    fn command_times_are_checked() {
+        check_err(
+            "duration = 1.0\n[[command]]\nt = 2.0\naction = \"stand\"\n",
+            "s.toml:3: t = 2 is outside the script's [0, 1] seconds",
+        );
+        check_err(
+            "duration = 9.0\n[[command]]\nt = 2.0\naction = \"stand\"\n[[command]]\nt = 1.0\naction = \"walk\"\n",
+            "s.toml:6: t = 1 is earlier than the command before it (t = 2)",
+        );
+        check_err(
+            "duration = 1.0\n[[command]]\naction = \"stand\"\n",
+            "s.toml:2: missing field `t`",
+        );
+    }
+
+    #[test]
+    fn empty_commands_are_rejected() {
+        check_err(
+            "duration = 1.0\n[[command]]\nt = 0.5\n",
+            "s.toml:2: command has none of gait, steer, action",
+        );
+    }
+
+    #[test]
+    fn unknown_gaits_and_actions_are_named() {
+        check_err(
+            "duration = 1.0\n[[command]]\nt = 0.0\ngait = \"gallop\"\n",
+            "s.toml:4: unknown gait \"gallop\", expected one of walk, trot, pace, canter, jack-sparrow, bound",
+        );
+        check_err(
+            "duration = 1.0\n[[command]]\nt = 0.0\naction = \"sit\"\n",
+            "s.toml:4: unknown action \"sit\", expected walk, stand or home",
+        );
+    }
+
+    #[test]
+    fn steering_is_validated_by_the_core() {
+        check_err(
+            "duration = 1.0\n[[command]]\nt = 0.0\nsteer = { turn = 1.5 }\n",
+            "s.toml:4: steer.turn is out of range [-1, 1]",
+        );
+        check_err(
+            "duration = 1.0\n[[command]]\nt = 0.0\nsteer = { speed = 3.0 }\n",
+            "s.toml:4: steer.speed is out of range [0, 0.4] m/s",
+        );
+        check_err(
+            "duration = 1.0\n[[command]]\nt = 0.0\nsteer = { slew = 0.0 }\n",
+            "s.toml:4: steer.slew is out of range (0, inf) per second",
+        );
+        check_err(
+            "duration = 1.0\n[[command]]\nt = 0.0\nsteer = { ramp = nan }\n",
+            "s.toml:4: steer.ramp is not finite",
+        );
+    }
+
+    #[test]
+    fn settings_are_validated_by_the_core() {
+        check_err(
+            "duration = 1.0\n\n[settings]\nstance_fraction = 1.2\n",
+            "s.toml:3: settings: StanceFraction is out of range",
+        );
+    }
+
+    #[test]
+    fn settings_raise_the_speed_limit_for_later_steering() {
+        let s = ok(
+            "duration = 1.0\n[settings]\nmax_speed_mps = 0.6\n[[command]]\nt = 0.0\nsteer = { speed = 0.5, forward = 1.0 }\n",
+        );
+        assert_eq!(s.command_at(0.0).steering.speed_mps, 0.5);
+    }
+
+    #[test]
+    fn line_numbers_count_newlines() {
+        assert_eq!(line_of("a\nb\nc", 0), 1);
+        assert_eq!(line_of("a\nb\nc", 2), 2);
+        assert_eq!(line_of("a\nb\nc", 99), 3);
+    }
+}
