@@ -426,7 +426,10 @@ mod tests {
         let names: Vec<_> = STAGES.iter().map(|s| s.name).collect();
         assert_eq!(
             names,
-            ["setup", "fmt", "clippy", "test", "no_std", "doc"],
+            [
+                "setup", "fmt", "clippy", "test", "no_std", "urdf", "log", "render", "window",
+                "firmware", "m7", "doc"
+            ],
             "update the README and the brief of `cargo xtask test` too"
         );
     }
