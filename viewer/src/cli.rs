@@ -16,10 +16,10 @@ pub struct Args {
     /// Control rate in Hz (ticks of the motion core per second of simulated time).
     #[arg(long, value_name = "HZ", default_value_t = 100)]
     pub rate: u32,
-    /// Do not log (windowed runs log to logs/<UTC timestamp>.mcap by default).
+    /// Do not log (windowed runs log to `logs/<UTC timestamp>.mcap` by default).
     #[arg(long, conflicts_with = "log")]
     pub no_log: bool,
-    /// Log to FILE instead of logs/<UTC timestamp>.mcap.
+    /// Log to FILE instead of `logs/<UTC timestamp>.mcap`.
     #[arg(long, value_name = "FILE")]
     pub log: Option<PathBuf>,
     /// Run without a window (needs --script and --mcap, or --bench-frames).
