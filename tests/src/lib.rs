@@ -221,9 +221,7 @@ pub mod seed {
 
 /// Helpers for driving a [`Body`] and inspecting its output.
 pub mod body {
-    use quadwalk_core::{
-        Command, Gait, LegId, Mode, RobotConfig, Steering, TickOutput, Vector2, Vector3,
-    };
+    use quadwalk_core::{Command, Gait, LegId, Mode, RobotConfig, Steering, TickOutput, Vector3};
 
     /// A walk-mode command in `gait` with the given motion inputs and otherwise default
     /// steering (speed 0.2 m/s, ramp 0.16, slew 4/s).
@@ -248,24 +246,12 @@ pub mod body {
         }
     }
 
-    /// The neutral (standing) point of `leg`'s foot on the ground, footprint frame: its coax
-    /// point plus the standing pose's x offset, and `side · coax` outward (as `body.rs` does).
-    pub fn neutral_point(config: &RobotConfig, leg: LegId) -> Vector2<f32> {
-        let coax = leg.coax_in_body(&config.geometry);
-        let x = if leg.is_front() {
-            config.stand.front_x_m
-        } else {
-            config.stand.rear_x_m
-        };
-        Vector2::new(coax.x + x, coax.y + leg.side() * config.geometry.leg.coax_m)
-    }
-
     /// The mean distance of the neutral points from the body origin: the radius the core uses
     /// for turning in place.
     pub fn neutral_radius(config: &RobotConfig) -> f32 {
         LegId::ALL
             .iter()
-            .map(|leg| neutral_point(config, *leg).norm())
+            .map(|leg| config.neutral_foot(*leg).norm())
             .sum::<f32>()
             / 4.0
     }
@@ -342,21 +328,7 @@ pub mod body {
             f("gait", o);
         }
         f("phase", out.phase);
-        let s = &out.steering;
-        for v in [
-            s.forward,
-            s.left,
-            s.turn,
-            s.height,
-            s.roll,
-            s.pitch,
-            s.yaw,
-            s.shift_x,
-            s.shift_y,
-            s.speed_mps,
-            s.ramp,
-            s.slew_per_s,
-        ] {
+        for v in out.steering.values() {
             f("steering", v);
         }
         for j in out.joints.iter().flatten() {

@@ -926,7 +926,7 @@ proptest! {
 /// and each servo's calibration, within its limits.
 fn walking_position_deg(config: &RobotConfig) -> [[f32; 3]; 4] {
     LegId::ALL.map(|leg| {
-        let n = quadwalk_tests::body::neutral_point(config, leg);
+        let n = config.neutral_foot(leg);
         let foot = Vector3::new(n.x, n.y, -config.stand.height_m);
         let angles = inverse_kinematics(&config.geometry, leg, &foot).unwrap();
         quadwalk_core::Joint::ALL.map(|joint| {

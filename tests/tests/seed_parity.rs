@@ -5,7 +5,7 @@ use quadwalk_core::{
     Body, Command, Gait, IkError, JointAngles, StepMotion, Vector2, Vector3, inverse_kinematics,
     step_curve,
 };
-use quadwalk_tests::body::{neutral_point, swing_height};
+use quadwalk_tests::body::swing_height;
 use quadwalk_tests::seed::{self, IkPoint};
 use quadwalk_tests::{Joint, LegId, RobotConfig, Steering};
 
@@ -235,7 +235,7 @@ fn steady_straight_walk_of_the_body_follows_the_step_curve() {
         assert_eq!(out.state, quadwalk_core::BodyState::Walking);
         for leg in LegId::ALL {
             let foot = &out.feet[leg.index()];
-            let n = neutral_point(&config, leg);
+            let n = config.neutral_foot(leg);
             let expected = step_curve(
                 foot.phase,
                 config.gait.stance_fraction,

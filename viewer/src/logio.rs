@@ -284,14 +284,7 @@ pub fn tick_from_record(
     let rotation =
         UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]));
     let world_from_body = Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), rotation);
-    let mut feet = [FootState {
-        position_m: Vector3::zeros(),
-        target_m: Vector3::zeros(),
-        target_in_footprint_m: Vector3::zeros(),
-        phase: 0.0,
-        stance: true,
-        reachable: true,
-    }; 4];
+    let mut feet = [FootState::REST; 4];
     let mut ground = Vec::with_capacity(4);
     for (i, foot) in feet.iter_mut().enumerate() {
         foot.position_m = legs[i].foot;

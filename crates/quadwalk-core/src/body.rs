@@ -164,6 +164,18 @@ pub struct FootState {
     pub reachable: bool,
 }
 
+impl FootState {
+    /// A foot at the body origin, in stance, reachable: the starting value of an output.
+    pub const REST: FootState = FootState {
+        position_m: Vector3::new(0.0, 0.0, 0.0),
+        target_m: Vector3::new(0.0, 0.0, 0.0),
+        target_in_footprint_m: Vector3::new(0.0, 0.0, 0.0),
+        phase: 0.0,
+        stance: true,
+        reachable: true,
+    };
+}
+
 /// Everything one tick computed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TickOutput {
@@ -223,6 +235,40 @@ struct Foot {
     landed: bool,
 }
 
+/// The footprint frame's pose on the ground, integrated from the stance feet's motion.
+#[derive(Clone, Copy, Debug)]
+struct Odometry {
+    position: Vector2<f32>,
+    yaw: f32,
+    /// `(sin, cos)` of half the yaw: the quaternion's parts, and (doubled) the yaw's own.
+    half_yaw: (f32, f32),
+}
+
+impl Odometry {
+    const START: Odometry = Odometry {
+        position: Vector2::new(0.0, 0.0),
+        yaw: 0.0,
+        half_yaw: (0.0, 1.0),
+    };
+
+    /// Moves by `d` (in the footprint frame before the move) and turns by `dyaw`.
+    fn advance(&mut self, d: &Vector2<f32>, dyaw: f32) {
+        let (sh, ch) = self.half_yaw;
+        let (s, c) = (2.0 * sh * ch, ch * ch - sh * sh);
+        self.position += Vector2::new(c * d.x - s * d.y, s * d.x + c * d.y);
+        self.yaw += dyaw;
+        self.half_yaw = (libm::sinf(0.5 * self.yaw), libm::cosf(0.5 * self.yaw));
+    }
+
+    fn world_from_footprint(&self) -> Isometry3<f32> {
+        let (sh, ch) = self.half_yaw;
+        Isometry3::from_parts(
+            Translation3::new(self.position.x, self.position.y, 0.0),
+            UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(ch, 0.0, 0.0, sh)),
+        )
+    }
+}
+
 /// The robot's body: all the state of the motion core. Feed it [`Body::tick`].
 #[derive(Clone, Debug)]
 pub struct Body {
@@ -245,7 +291,7 @@ pub struct Body {
     blend_from: Vector2<f32>,
     blend_elapsed_s: f32,
     com_ground: Vector2<f32>,
-    odometry: (Vector2<f32>, f32),
+    odometry: Odometry,
     tick: u64,
 }
 
@@ -253,15 +299,7 @@ impl Body {
     /// A body standing in the walking position.
     pub fn new(config: RobotConfig) -> Result<Body, crate::config::ConfigError> {
         config.validate()?;
-        let neutral = LegId::ALL.map(|leg| {
-            let coax = leg.coax_in_body(&config.geometry);
-            let x = if leg.is_front() {
-                config.stand.front_x_m
-            } else {
-                config.stand.rear_x_m
-            };
-            Vector2::new(coax.x + x, coax.y + leg.side() * config.geometry.leg.coax_m)
-        });
+        let neutral = LegId::ALL.map(|leg| config.neutral_foot(leg));
         let neutral_radius_m = neutral.iter().map(|n| n.norm()).sum::<f32>() / 4.0;
         let mut body = Body {
             config,
@@ -285,7 +323,7 @@ impl Body {
             blend_from: Vector2::zeros(),
             blend_elapsed_s: SHIFT_TIME_S,
             com_ground: Vector2::zeros(),
-            odometry: (Vector2::zeros(), 0.0),
+            odometry: Odometry::START,
             tick: 0,
         };
         body.set_gait(Gait::Walk);
@@ -490,8 +528,7 @@ impl Body {
             let dphase = (dt / cycle_s).min(0.5 * stance.min(1.0 - stance));
             self.advance_feet(&motion, dphase);
             let (d, dyaw) = motion.body_motion(dphase / stance);
-            let (p, yaw) = self.odometry;
-            self.odometry = (p + crate::gait::rotate(&d, yaw), yaw + dyaw);
+            self.odometry.advance(&d, dyaw);
             self.phase = frac(self.phase + dphase);
             if self.state == BodyState::Stopping && self.feet.iter().all(|f| f.landed) {
                 self.reset_feet();
@@ -687,14 +724,7 @@ impl Body {
         let cfg = &self.config;
         let posture = &cfg.posture;
         let s = &self.steering;
-        let mut feet = [FootState {
-            position_m: Vector3::zeros(),
-            target_m: Vector3::zeros(),
-            target_in_footprint_m: Vector3::zeros(),
-            phase: 0.0,
-            stance: true,
-            reachable: true,
-        }; 4];
+        let mut feet = [FootState::REST; 4];
         let mut joints = [[JointCommand::default(); 3]; 4];
         let mut legs = [LegPoints {
             coax: Vector3::zeros(),
@@ -815,11 +845,7 @@ impl Body {
         } else {
             support.margin(&com_ground_m)
         };
-        let (p, yaw) = self.odometry;
-        let world_from_footprint = Isometry3::from_parts(
-            Translation3::new(p.x, p.y, 0.0),
-            UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
-        );
+        let world_from_footprint = self.odometry.world_from_footprint();
         TickOutput {
             tick: self.tick,
             state: self.state,

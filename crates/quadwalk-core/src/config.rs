@@ -254,6 +254,18 @@ impl RobotConfig {
         c
     };
 
+    /// Where `leg`'s foot stands on the ground in the footprint frame: under its femur axis
+    /// (the coax point plus `coax_m` outward), moved forward by the standing pose's x offset.
+    pub fn neutral_foot(&self, leg: LegId) -> nalgebra::Vector2<f32> {
+        let coax = leg.coax_in_body(&self.geometry);
+        let x = if leg.is_front() {
+            self.stand.front_x_m
+        } else {
+            self.stand.rear_x_m
+        };
+        nalgebra::Vector2::new(coax.x + x, coax.y + leg.side() * self.geometry.leg.coax_m)
+    }
+
     /// The calibration of one servo.
     pub fn servo(&self, leg: LegId, joint: Joint) -> &ServoCalibration {
         &self.servos[leg.index()][joint.index()]

@@ -220,12 +220,6 @@ impl PlanarMove {
     }
 }
 
-/// Rotates a 2-D vector by `angle` radians.
-pub(crate) fn rotate(v: &Vector2<f32>, angle: f32) -> Vector2<f32> {
-    let (s, c) = (libm::sinf(angle), libm::cosf(angle));
-    Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
-}
-
 /// Horizontal progress 0..1 of a swing at normalised swing time `t`: a cubic Bézier with control
 /// points at ⅕ and ⅘ of the way (the seed's ±0.3·step around the middle of a ±½ step).
 pub fn swing_progress(t: f32) -> f32 {

@@ -83,6 +83,24 @@ impl Steering {
         }
     }
 
+    /// Every input in declaration order: the nine unit inputs, then speed, ramp and slew.
+    pub fn values(&self) -> [f32; 12] {
+        [
+            self.forward,
+            self.left,
+            self.turn,
+            self.height,
+            self.roll,
+            self.pitch,
+            self.yaw,
+            self.shift_x,
+            self.shift_y,
+            self.speed_mps,
+            self.ramp,
+            self.slew_per_s,
+        ]
+    }
+
     fn unit_inputs(&self) -> [(f32, Input); 9] {
         [
             (self.forward, Input::Forward),

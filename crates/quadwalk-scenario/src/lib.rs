@@ -317,20 +317,7 @@ fn write_v3(h: &mut Fnv1a64, v: &Vector3<f32>) {
 }
 
 fn write_steering(h: &mut Fnv1a64, s: &Steering) {
-    for v in [
-        s.forward,
-        s.left,
-        s.turn,
-        s.height,
-        s.roll,
-        s.pitch,
-        s.yaw,
-        s.shift_x,
-        s.shift_y,
-        s.speed_mps,
-        s.ramp,
-        s.slew_per_s,
-    ] {
+    for v in s.values() {
         h.write_f32(v);
     }
 }
