@@ -1,6 +1,6 @@
 //! The robot's configuration: plain data, `const`-constructible, no heap.
 //!
-//! [`RobotConfig::SEED`] is the seed robot (see `../shared/reference/README.md`): every number in it
+//! [`RobotConfig::SEED`] is the seed robot (see `tests/data/seed/README.md`): every number in it
 //! comes from the seed's `myconfig` and its servo calibration, converted to SI units.
 
 use crate::leg::{Joint, LegId};
