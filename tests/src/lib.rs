@@ -381,6 +381,18 @@ pub mod body {
     pub fn yaw(iso: &quadwalk_core::Isometry3<f32>) -> f32 {
         iso.rotation.euler_angles().2
     }
+
+    /// The change from yaw `last` to yaw `now`, unwrapped into (−π, π].
+    pub fn yaw_step(last: f32, now: f32) -> f32 {
+        let dy = now - last;
+        if dy > core::f32::consts::PI {
+            dy - core::f32::consts::TAU
+        } else if dy < -core::f32::consts::PI {
+            dy + core::f32::consts::TAU
+        } else {
+            dy
+        }
+    }
 }
 
 /// A fingerprint of a body's trajectory: FNV-1a (64 bit) over the exact bits of its outputs.

@@ -16,7 +16,9 @@ use quadwalk_core::{
     RobotConfig, Steering, SteeringError, TickOutput, Vector2, Vector3, forward_kinematics,
     inverse_kinematics, step_motion,
 };
-use quadwalk_tests::body::{check_joint_limits, first_non_finite, neutral_radius, walk, yaw};
+use quadwalk_tests::body::{
+    check_joint_limits, first_non_finite, neutral_radius, walk, yaw, yaw_step,
+};
 
 const SEED: RobotConfig = RobotConfig::SEED;
 const MAX_SPEED: f32 = RobotConfig::SEED.gait.max_speed_mps;
@@ -1252,12 +1254,7 @@ fn walking_with_a_turn_input_traces_a_circle_of_the_configured_radius() {
         for k in 0..4000 {
             let out = body.tick(0.01, &command);
             let y = yaw(&out.world_from_footprint);
-            let mut dy = y - last_yaw;
-            if dy > std::f32::consts::PI {
-                dy -= std::f32::consts::TAU;
-            } else if dy < -std::f32::consts::PI {
-                dy += std::f32::consts::TAU;
-            }
+            let dy = yaw_step(last_yaw, y);
             yaw_total += dy;
             last_yaw = y;
             if k >= 100 && k % 10 == 0 {
@@ -1309,12 +1306,7 @@ fn turning_in_place_keeps_the_body_in_place_while_the_yaw_grows() {
         for _ in 0..1000 {
             let out = body.tick(0.01, &command);
             let y = yaw(&out.world_from_footprint);
-            let mut dy = y - last_yaw;
-            if dy > std::f32::consts::PI {
-                dy -= std::f32::consts::TAU;
-            } else if dy < -std::f32::consts::PI {
-                dy += std::f32::consts::TAU;
-            }
+            let dy = yaw_step(last_yaw, y);
             assert!(dy * turn >= -1e-6, "turn {turn}: the yaw went back by {dy}");
             yaw_total += dy;
             last_yaw = y;

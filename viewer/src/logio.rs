@@ -11,10 +11,9 @@
 use nalgebra::Translation3;
 use quadwalk_core::{
     BodyState, Clamp, Command, FootState, Gait, Isometry3, Joint, JointAngles, JointCommand, LegId,
-    Mode, RobotConfig, Steering, SupportPolygon, TickOutput, UnitQuaternion, Vector2, Vector3,
-    forward_kinematics,
+    RobotConfig, SupportPolygon, TickOutput, UnitQuaternion, Vector2, Vector3, forward_kinematics,
 };
-use quadwalk_log::{CommandMsg, LogReader, Recorder, RobotInfo, TickRecord};
+use quadwalk_log::{LogReader, Recorder, RobotInfo, TickRecord};
 use std::path::{Path, PathBuf};
 
 /// The robot as the log records it.
@@ -210,32 +209,6 @@ fn body_state(name: &str) -> BodyState {
     }
 }
 
-fn command_from_msg(m: &CommandMsg) -> Command {
-    let s = &m.steering;
-    Command {
-        steering: Steering {
-            forward: s.forward,
-            left: s.left,
-            turn: s.turn,
-            height: s.height,
-            roll: s.roll,
-            pitch: s.pitch,
-            yaw: s.yaw,
-            shift_x: s.shift_x,
-            shift_y: s.shift_y,
-            speed_mps: s.speed,
-            ramp: s.ramp,
-            slew_per_s: s.slew,
-        },
-        gait: Gait::from_name(&m.gait).unwrap_or(Gait::Custom(m.gait_offsets)),
-        mode: match m.mode.as_ref() {
-            "stand" => Mode::Stand,
-            "home" => Mode::Home,
-            _ => Mode::Walk,
-        },
-    }
-}
-
 /// Rebuilds one tick from its record (see the module docs), with `command` the last command
 /// received by then.
 pub fn tick_from_record(
@@ -341,7 +314,7 @@ pub fn load_replay(path: &Path, fallback: &RobotConfig) -> Result<Replay, String
     let mut commands: Vec<(u64, Command)> = Vec::new();
     for c in reader.commands() {
         let c = c.map_err(|e| e.to_string())?;
-        commands.push((c.time_ns, command_from_msg(&c.message)));
+        commands.push((c.time_ns, Command::from(&c.message)));
     }
     let mut frames = Vec::new();
     let mut next_command = 0;
@@ -380,6 +353,7 @@ pub fn load_replay(path: &Path, fallback: &RobotConfig) -> Result<Replay, String
 #[cfg(test)]
 mod tests {
     use super::*;
+    use quadwalk_core::Steering;
     use quadwalk_log::{BodyStateMsg, JointCommandsMsg};
 
     #[test]

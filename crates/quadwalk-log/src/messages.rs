@@ -6,7 +6,7 @@
 //! schemas' `additionalProperties: false`.
 
 use quadwalk_core::leg::{JointAngles, link_names, link_transforms};
-use quadwalk_core::{Command, Geometry, Isometry3, Joint, LegId, Mode, TickOutput};
+use quadwalk_core::{Command, Gait, Geometry, Isometry3, Joint, LegId, Mode, Steering, TickOutput};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 
@@ -301,6 +301,36 @@ impl From<&Command> for CommandMsg {
             gait: Cow::Borrowed(c.gait.name()),
             gait_offsets: c.gait.offsets(),
             mode: Cow::Borrowed(mode_name(c.mode)),
+        }
+    }
+}
+
+impl From<&CommandMsg> for Command {
+    /// The command a `/command` message records (a gait name the core does not know is the
+    /// custom gait of the recorded offsets; an unknown mode is `walk`).
+    fn from(m: &CommandMsg) -> Command {
+        let s = &m.steering;
+        Command {
+            steering: Steering {
+                forward: s.forward,
+                left: s.left,
+                turn: s.turn,
+                height: s.height,
+                roll: s.roll,
+                pitch: s.pitch,
+                yaw: s.yaw,
+                shift_x: s.shift_x,
+                shift_y: s.shift_y,
+                speed_mps: s.speed,
+                ramp: s.ramp,
+                slew_per_s: s.slew,
+            },
+            gait: Gait::from_name(&m.gait).unwrap_or(Gait::Custom(m.gait_offsets)),
+            mode: match m.mode.as_ref() {
+                "stand" => Mode::Stand,
+                "home" => Mode::Home,
+                _ => Mode::Walk,
+            },
         }
     }
 }
