@@ -467,9 +467,10 @@ proptest! {
 // Random command sequences
 // ---------------------------------------------------------------------------------------------
 
-/// Commands per random sequence, and sequences: 2,000 × 50 = 100,000 random commands.
-const STEPS_PER_SEQUENCE: usize = 50;
-const SEQUENCES: u32 = 2000;
+/// Commands per random sequence, and sequences: 100,000 sequences of 5 commands each, every
+/// one on a fresh body (from standing or from home) with a random robot configuration.
+const STEPS_PER_SEQUENCE: usize = 5;
+const SEQUENCES: u32 = 100_000;
 
 /// Runs `steps` on a fresh body and checks every tick: the tick counter, the error (exactly
 /// the one each fault must give, none for valid input), the command in force (an invalid one
@@ -511,7 +512,7 @@ proptest! {
     // Shrinking a seed finds nothing simpler: report the failing seed as drawn.
     #![proptest_config(ProptestConfig { max_shrink_iters: 0, ..cases(SEQUENCES) })]
 
-    /// Under 100,000 random commands (any steering, named gaits, Walk/Stand/Home, dt 1–20 ms,
+    /// Under 100,000 random command sequences (any steering, named gaits, Walk/Stand/Home, dt 1–20 ms,
     /// with NaN, infinite, out-of-range inputs, bad gaits and bad time steps mixed in) no tick
     /// panics, leaves a servo's limits or pulse range, or outputs a non-finite number; every
     /// invalid input is reported with the right error, valid ones with none, and an invalid
