@@ -285,6 +285,8 @@ pub struct Body {
     feet: [Foot; 4],
     neutral: [Vector2<f32>; 4],
     neutral_radius_m: f32,
+    /// [`shift_gain`] of the mass model.
+    shift_gain: f32,
     /// The angles last commanded (after the servo limits), also the fallback of an unreachable leg.
     angles: [JointAngles; 4],
     shift: Vector2<f32>,
@@ -300,7 +302,7 @@ impl Body {
     pub fn new(config: RobotConfig) -> Result<Body, crate::config::ConfigError> {
         config.validate()?;
         let neutral = LegId::ALL.map(|leg| config.neutral_foot(leg));
-        let neutral_radius_m = neutral.iter().map(|n| n.norm()).sum::<f32>() / 4.0;
+        let neutral_radius_m = neutral.iter().map(crate::fpu::norm).sum::<f32>() / 4.0;
         let mut body = Body {
             config,
             command: Command::STAND,
@@ -318,6 +320,7 @@ impl Body {
             }),
             neutral,
             neutral_radius_m,
+            shift_gain: shift_gain(&config.mass),
             angles: [JointAngles::default(); 4],
             shift: Vector2::zeros(),
             blend_from: Vector2::zeros(),
@@ -535,7 +538,7 @@ impl Body {
                 self.enter_standing();
             }
             let stance_s = stance * cycle_s;
-            ground_speed_mps = motion.translation_m.norm() / stance_s;
+            ground_speed_mps = crate::fpu::norm(&motion.translation_m) / stance_s;
             yaw_rate_rps = motion.rotation_rad / stance_s;
         }
 
@@ -553,7 +556,7 @@ impl Body {
 
     /// The body shift of the COM compensation for this tick.
     fn compensation_shift(&mut self, dt: f32) -> Vector2<f32> {
-        let gain = shift_gain(&self.config.mass);
+        let gain = self.shift_gain;
         let unshifted_com = self.com_ground - self.shift * gain;
         let planned = match self.sequence {
             Some(seq)
@@ -631,7 +634,7 @@ impl Body {
             let foot = &mut self.feet[i];
             let p0 = frac(self.phase + offsets[i]);
             let p1 = p0 + dphase;
-            let touchdown = touchdown_move.apply(&neutral);
+            let touchdown = || touchdown_move.apply(&neutral);
             let ground = |p: &Vector3<f32>, fraction: f32| {
                 let q = motion.carry(&p.xy(), fraction);
                 Vector3::new(q.x, q.y, 0.0)
@@ -644,12 +647,13 @@ impl Body {
                     let lifted = ground(&foot.position, (stance - p0) / stance);
                     foot.liftoff = lifted.xy();
                     let t = (p1 - stance) / (1.0 - stance);
-                    foot.position = swing_point(&foot.liftoff, &touchdown, t, height);
+                    foot.position = swing_point(&foot.liftoff, &touchdown(), t, height);
                 }
             } else if p1 < 1.0 {
                 let t = (p1 - stance) / (1.0 - stance);
-                foot.position = swing_point(&foot.liftoff, &touchdown, t, height);
+                foot.position = swing_point(&foot.liftoff, &touchdown(), t, height);
             } else {
+                let touchdown = touchdown();
                 let landed = Vector3::new(touchdown.x, touchdown.y, 0.0);
                 foot.position = ground(&landed, (p1 - 1.0) / stance);
                 foot.landed = true;
@@ -664,8 +668,9 @@ impl Body {
         let swing = 1.0 - stance;
         let inset = self.config.gait.stability_margin_m + MARGIN_BUFFER_M;
         let ground = self.feet.map(|f| f.position.xy());
-        // The support triangle while seq[i] swings, and the COM target inside it.
-        let triangles = seq.map(|(lifted, _)| {
+        // The COM target inside the support triangle while seq[i] swings.
+        let target = |i: usize| {
+            let lifted = seq[i % 4].0;
             let mut tri = [Vector2::zeros(); 3];
             for (slot, leg) in tri
                 .iter_mut()
@@ -673,9 +678,8 @@ impl Body {
             {
                 *slot = ground[leg.index()];
             }
-            tri
-        });
-        let target = |i: usize| closest_safe_point(&triangles[i], inset, unshifted);
+            closest_safe_point(&tri, inset, unshifted)
+        };
         let phase = self.phase;
         for i in 0..4 {
             let j = (i + 1) % 4;
@@ -735,7 +739,8 @@ impl Body {
         let walking = matches!(self.state, BodyState::Walking | BodyState::Stopping);
         let servo_driven = matches!(self.state, BodyState::Home | BodyState::Moving);
 
-        let (translation, rotation) = if servo_driven {
+        // `upright`: no posture rotation, so frames differ by a translation only.
+        let (translation, rotation, upright) = if servo_driven {
             let deg = match &self.timed_move {
                 Some(m) => m.now_deg(),
                 None => self.home_deg(),
@@ -751,7 +756,11 @@ impl Body {
             }
             // The feet rest on the ground: the lowest one defines it.
             let lowest = legs.iter().map(|l| l.foot.z).fold(0.0f32, f32::min);
-            (Vector3::new(0.0, 0.0, -lowest), UnitQuaternion::identity())
+            (
+                Vector3::new(0.0, 0.0, -lowest),
+                UnitQuaternion::identity(),
+                true,
+            )
         } else {
             let height = cfg.stand.height_m + s.height * posture.height_m;
             let translation = Vector3::new(
@@ -759,7 +768,8 @@ impl Body {
                 s.shift_y * posture.shift_m + self.shift.y,
                 height,
             );
-            let rotation = if s.roll == 0.0 && s.pitch == 0.0 && s.yaw == 0.0 {
+            let upright = s.roll == 0.0 && s.pitch == 0.0 && s.yaw == 0.0;
+            let rotation = if upright {
                 UnitQuaternion::identity()
             } else {
                 UnitQuaternion::from_euler_angles(
@@ -772,7 +782,11 @@ impl Body {
             for leg in LegId::ALL {
                 let i = leg.index();
                 let target_fp = self.feet[i].position;
-                let target = rotation.inverse_transform_vector(&(target_fp - translation));
+                let target = if upright {
+                    target_fp - translation
+                } else {
+                    rotation.inverse_transform_vector(&(target_fp - translation))
+                };
                 let solved = leg::solve(&cfg.geometry, leg, &target);
                 let reachable = solved.is_ok();
                 let wanted = match solved {
@@ -801,16 +815,22 @@ impl Body {
                 feet[i].stance = !walking || phase <= cfg.gait.stance_fraction;
                 feet[i].reachable = reachable;
             }
-            (translation, rotation)
+            (translation, rotation, upright)
         };
 
         let footprint_from_body = Isometry3::from_parts(Translation3::from(translation), rotation);
+        let to_footprint = |p: &Vector3<f32>| {
+            if upright {
+                p + translation
+            } else {
+                footprint_from_body.transform_point(&(*p).into()).coords
+            }
+        };
         for (foot, leg) in feet.iter_mut().zip(&legs) {
             foot.position_m = leg.foot;
             if servo_driven {
                 foot.target_m = leg.foot;
-                foot.target_in_footprint_m =
-                    footprint_from_body.transform_point(&leg.foot.into()).coords;
+                foot.target_in_footprint_m = to_footprint(&leg.foot);
             }
         }
         // The feet in stance, counter-clockwise around the body.
@@ -823,24 +843,17 @@ impl Body {
             LegId::RightFront,
         ] {
             if let (true, Some(slot)) = (feet[leg.index()].stance, stance_points.get_mut(n)) {
-                let p = footprint_from_body.transform_point(&legs[leg.index()].foot.into());
-                *slot = p.coords.xy();
+                *slot = to_footprint(&legs[leg.index()].foot).xy();
                 n += 1;
             }
         }
         let support = SupportPolygon::from_ccw(&stance_points[..n]);
         let com_m = center_of_mass(&cfg.mass, &legs);
-        let com_ground_m = footprint_from_body
-            .transform_point(&com_m.into())
-            .coords
-            .xy();
+        let com_ground_m = to_footprint(&com_m).xy();
         let stability_margin_m = if n == 0 {
             -legs
                 .iter()
-                .map(|l| {
-                    let p = footprint_from_body.transform_point(&l.foot.into());
-                    (p.coords.xy() - com_ground_m).norm()
-                })
+                .map(|l| crate::fpu::norm(&(to_footprint(&l.foot).xy() - com_ground_m)))
                 .fold(f32::MAX, f32::min)
         } else {
             support.margin(&com_ground_m)

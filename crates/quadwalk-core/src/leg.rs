@@ -263,20 +263,20 @@ fn solve_left(l: &LegGeometry, p: &Vector3<f32>) -> Result<(JointAngles, JointTr
     if d2 <= 0.0 {
         return Err(IkError::InsideCoax);
     }
-    let d = libm::sqrtf(d2); // the seed's Yz: femur axis to foot, projected on the leg plane
+    let d = crate::fpu::sqrtf(d2); // the seed's Yz: femur axis to foot, projected on the leg plane
     // The seed's α1 = β + φ − 90° with tan β = py/−pz and cos φ = l1/h, as one atan2 of the
     // angle-sum identities (h² cancels).
     let (coax_y, coax_x) = (p.z * l1 + p.y * d, p.y * l1 - p.z * d);
     let coax = libm::atan2f(coax_y, coax_x);
     // Femur and tibia: the triangle femur axis – knee – foot in the leg plane.
     let reach2 = p.x * p.x + d * d;
-    let reach = libm::sqrtf(reach2);
+    let reach = crate::fpu::sqrtf(reach2);
     let cos_hip = (l2 * l2 - l3 * l3 + reach2) / (2.0 * l2 * reach);
     let cos_knee = (l2 * l2 + l3 * l3 - reach2) / (2.0 * l2 * l3);
     if !(-1.0..=1.0).contains(&cos_hip) || !(-1.0..=1.0).contains(&cos_knee) {
         return Err(IkError::OutOfReach);
     }
-    let sin_knee = libm::sqrtf(1.0 - cos_knee * cos_knee);
+    let sin_knee = crate::fpu::sqrtf(1.0 - cos_knee * cos_knee);
     // Law of sines: sin(hip) / tibia = sin(knee) / reach.
     let sin_hip = l3 * sin_knee / reach;
     // The seed's ω − θ, with tan θ = px/d (the foot line's lean), as one atan2.

@@ -34,10 +34,12 @@
 //! neutral position (see [`body`]). Joint angle 0 is the zero pose, every leg straight down.
 #![no_std]
 #![deny(missing_docs)]
-#![forbid(unsafe_code)]
+// One audited `unsafe` block: the FPU's square root instruction (`fpu`).
+#![deny(unsafe_code)]
 
 pub mod body;
 pub mod config;
+mod fpu;
 pub mod gait;
 pub mod leg;
 pub mod servo;

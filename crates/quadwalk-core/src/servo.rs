@@ -210,28 +210,45 @@ impl ServoCalibration {
 
     /// The full command for a joint angle: limits, offset and pulse.
     pub fn command(&self, angle_rad: f32) -> JointCommand {
-        self.command_degrees(self.degrees_from_angle(angle_rad))
+        let (limited, clamp) = self.limit(self.degrees_from_angle(angle_rad));
+        // Within the limits the commanded angle is the asked one, exactly.
+        let angle = if clamp == Clamp::None && angle_rad.is_finite() {
+            angle_rad
+        } else {
+            self.angle_from_degrees(limited)
+        };
+        self.output(limited, clamp, angle)
     }
 
     /// The full command for servo degrees (before limits and offset), as timed moves use.
     pub fn command_degrees(&self, servo_deg: f32) -> JointCommand {
+        let (limited, clamp) = self.limit(servo_deg);
+        self.output(limited, clamp, self.angle_from_degrees(limited))
+    }
+
+    /// Servo degrees clamped to the limits, and the clamp applied.
+    fn limit(&self, servo_deg: f32) -> (f32, Clamp) {
         // NaN never reaches here from the body; treat it as the zero pose all the same.
         let requested = if servo_deg.is_finite() {
             servo_deg
         } else {
             self.zero_deg
         };
-        let (limited, clamp) = if requested < self.min_deg {
+        if requested < self.min_deg {
             (self.min_deg, Clamp::Low)
         } else if requested > self.max_deg {
             (self.max_deg, Clamp::High)
         } else {
             (requested, Clamp::None)
-        };
+        }
+    }
+
+    /// The command for limited servo degrees: offset, range and pulse.
+    fn output(&self, limited: f32, clamp: Clamp, angle_rad: f32) -> JointCommand {
         let sent = (limited + self.offset_deg).clamp(0.0, self.range_deg);
         JointCommand {
             channel: self.channel,
-            angle_rad: self.angle_from_degrees(limited),
+            angle_rad,
             servo_deg: sent,
             pulse_ticks: self.ticks(sent),
             clamp,

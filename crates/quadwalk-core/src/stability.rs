@@ -7,6 +7,7 @@
 //! COM's ground projection to the polygon's nearest edge: positive inside, negative outside.
 
 use crate::config::MassModel;
+use crate::fpu::{norm, sqrtf};
 use crate::leg::LegPoints;
 use nalgebra::{Vector2, Vector3};
 
@@ -89,7 +90,7 @@ impl SupportPolygon {
     pub fn margin(&self, p: &Vector2<f32>) -> f32 {
         match self.points() {
             [] => f32::MIN,
-            [a] => -(p - a).norm(),
+            [a] => -norm(&(p - a)),
             [a, b] => -distance_to_segment(p, a, b),
             corners => {
                 // The nearest edge by the signed square of the distance (monotone in the
@@ -104,7 +105,7 @@ impl SupportPolygon {
                         best = best.min(libm::copysignf(c * c / length2, c));
                     }
                 }
-                libm::copysignf(libm::sqrtf(libm::fabsf(best)), best)
+                libm::copysignf(sqrtf(libm::fabsf(best)), best)
             }
         }
     }
@@ -115,7 +116,7 @@ fn cross(o: &Vector2<f32>, a: &Vector2<f32>, b: &Vector2<f32>) -> f32 {
 }
 
 fn distance_to_segment(p: &Vector2<f32>, a: &Vector2<f32>, b: &Vector2<f32>) -> f32 {
-    (p - closest_on_segment(p, a, b)).norm()
+    norm(&(p - closest_on_segment(p, a, b)))
 }
 
 /// The point of segment `a`–`b` closest to `p`.
@@ -158,7 +159,7 @@ pub fn shift_gain(mass: &MassModel) -> f32 {
 /// triangle is too small for the inset.
 pub fn closest_safe_point(t: &[Vector2<f32>; 3], inset: f32, p: &Vector2<f32>) -> Vector2<f32> {
     let [a, b, c] = t;
-    let (la, lb, lc) = ((b - c).norm(), (c - a).norm(), (a - b).norm());
+    let (la, lb, lc) = (norm(&(b - c)), norm(&(c - a)), norm(&(a - b)));
     let perimeter = la + lb + lc;
     if perimeter <= 0.0 {
         return *a;

@@ -238,12 +238,13 @@ impl core::fmt::Display for SteeringError {
 pub fn step_motion(config: &RobotConfig, steering: &Steering, neutral_radius_m: f32) -> StepMotion {
     let gait = &config.gait;
     let mut v = Vector2::new(steering.forward, steering.left);
-    let norm = v.norm();
-    if norm > 1.0 {
-        v /= norm;
+    let mut speed = crate::fpu::norm(&v);
+    if speed > 1.0 {
+        v /= speed;
+        speed = 1.0;
     }
-    let speed = v.norm();
-    let translation_m = v * (0.5 * gait.stride_m);
+    let half_stride = 0.5 * gait.stride_m;
+    let translation_m = v * half_stride;
     let turn = steering.turn.clamp(-1.0, 1.0);
     if turn == 0.0 {
         return StepMotion {
@@ -253,9 +254,8 @@ pub fn step_motion(config: &RobotConfig, steering: &Steering, neutral_radius_m: 
     }
     let radius = gait.max_turn_radius_m
         - libm::fabsf(turn) * (gait.max_turn_radius_m - gait.min_turn_radius_m);
-    let arc = translation_m.norm() / radius;
-    let in_place =
-        libm::fabsf(turn) * 0.5 * gait.stride_m / neutral_radius_m.max(1e-3) * (1.0 - speed);
+    let arc = speed * half_stride / radius;
+    let in_place = libm::fabsf(turn) * half_stride / neutral_radius_m.max(1e-3) * (1.0 - speed);
     StepMotion {
         translation_m,
         rotation_rad: libm::copysignf(arc.max(in_place), turn),
