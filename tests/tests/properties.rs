@@ -345,6 +345,30 @@ fn angle_between(a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
     a.perp(b).atan2(a.dot(b))
 }
 
+/// Walks 2 s with constant steering `[forward, left, turn]` and checks every tick with
+/// [`check_stance_feet_move_rigidly`]; returns the last output and how many stance feet moved.
+fn walk_checking_rigid_stance(
+    config: &RobotConfig,
+    gait: Gait,
+    [forward, left, turn]: [f32; 3],
+    speed: f32,
+    slew: f32,
+    dt: f32,
+) -> Result<(TickOutput, usize), TestCaseError> {
+    let mut command = walk(gait, forward, left, turn);
+    command.steering.speed_mps = speed;
+    command.steering.slew_per_s = slew;
+    let mut body = Body::new(*config).unwrap();
+    let mut prev = body.tick(dt, &command);
+    let mut moved = 0;
+    for _ in 0..(2.0 / dt) as usize {
+        let out = body.tick(dt, &command);
+        moved += check_stance_feet_move_rigidly(config, &prev, &out)?;
+        prev = out;
+    }
+    Ok((prev, moved))
+}
+
 /// Checks that every foot in stance at both `prev` and `out` moved by one rigid planar motion:
 /// the same displacement when `out`'s steering asks for no turn, else the same rotation about
 /// the turn centre of `step_motion` (so no stance foot slips against another). Returns how many
@@ -630,17 +654,7 @@ proptest! {
         slew in 0.5f32..1000.0,
         dt in any_dt(),
     ) {
-        let mut command = walk(gait, forward, left, 0.0);
-        command.steering.speed_mps = speed;
-        command.steering.slew_per_s = slew;
-        let mut body = Body::new(config).unwrap();
-        let mut prev = body.tick(dt, &command);
-        let mut moved = 0;
-        for _ in 0..(2.0 / dt) as usize {
-            let out = body.tick(dt, &command);
-            moved += check_stance_feet_move_rigidly(&config, &prev, &out)?;
-            prev = out;
-        }
+        let (_, moved) = walk_checking_rigid_stance(&config, gait, [forward, left, 0.0], speed, slew, dt)?;
         prop_assert!(moved > 100, "only {} stance feet moved", moved);
     }
 
@@ -657,18 +671,8 @@ proptest! {
         slew in 0.5f32..1000.0,
         dt in any_dt(),
     ) {
-        let mut command = walk(gait, forward, left, turn);
-        command.steering.speed_mps = speed;
-        command.steering.slew_per_s = slew;
-        let mut body = Body::new(config).unwrap();
-        let mut prev = body.tick(dt, &command);
-        let mut moved = 0;
-        for _ in 0..(2.0 / dt) as usize {
-            let out = body.tick(dt, &command);
-            moved += check_stance_feet_move_rigidly(&config, &prev, &out)?;
-            prev = out;
-        }
-        prop_assert_eq!(prev.state, BodyState::Walking);
+        let (last, moved) = walk_checking_rigid_stance(&config, gait, [forward, left, turn], speed, slew, dt)?;
+        prop_assert_eq!(last.state, BodyState::Walking);
         prop_assert!(moved > 100, "only {} stance feet moved", moved);
     }
 

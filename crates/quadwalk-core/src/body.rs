@@ -223,6 +223,12 @@ impl TickOutput {
     pub fn joint(&self, leg: LegId, joint: Joint) -> &JointCommand {
         &self.joints[leg.index()][joint.index()]
     }
+
+    /// The angles commanded to one leg (after the servo limits).
+    pub fn angles(&self, leg: LegId) -> JointAngles {
+        let [coax, femur, tibia] = self.joints[leg.index()].map(|j| j.angle_rad);
+        JointAngles { coax, femur, tibia }
+    }
 }
 
 #[derive(Clone, Copy, Debug)]

@@ -5,7 +5,7 @@
 //! per tick), the reader owns what it parsed. Every struct rejects unknown fields, like the
 //! schemas' `additionalProperties: false`.
 
-use quadwalk_core::leg::{JointAngles, link_names, link_transforms};
+use quadwalk_core::leg::{link_names, link_transforms};
 use quadwalk_core::{Command, Gait, Geometry, Isometry3, Joint, LegId, Mode, Steering, TickOutput};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
@@ -482,12 +482,7 @@ impl FrameTransformsMsg {
             slot.set(time, &out.world_from_body);
         }
         for leg in LegId::ALL {
-            let j = &out.joints[leg.index()];
-            let angles = JointAngles {
-                coax: j[0].angle_rad,
-                femur: j[1].angle_rad,
-                tibia: j[2].angle_rad,
-            };
+            let angles = out.angles(leg);
             for iso in link_transforms(geometry, leg, &angles) {
                 if let Some(slot) = slots.next() {
                     slot.set(time, &iso);

@@ -78,12 +78,7 @@ impl TfWriter {
             quaternion(&out.world_from_body),
         );
         for leg in LegId::ALL {
-            let j = &out.joints[leg.index()];
-            let angles = JointAngles {
-                coax: j[0].angle_rad,
-                femur: j[1].angle_rad,
-                tibia: j[2].angle_rad,
-            };
+            let angles = out.angles(leg);
             let links = link_transforms(&self.geometry, leg, &angles);
             for (slot, iso) in self.rotations[leg.index()].iter_mut().zip(&links) {
                 *slot = quaternion(iso);
