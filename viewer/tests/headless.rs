@@ -13,6 +13,23 @@ fn viewer(args: &[&str]) -> Output {
         .expect("the viewer runs")
 }
 
+/// Runs `--headless --script SCRIPT --mcap MCAP`, asserts it succeeded, returns its stdout.
+fn run_headless(script: &str, mcap: &Path) -> String {
+    let out = viewer(&[
+        "--headless",
+        "--script",
+        script,
+        "--mcap",
+        &mcap.display().to_string(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
 fn write(dir: &Path, name: &str, text: &str) -> String {
     let path = dir.join(name);
     std::fs::write(&path, text).unwrap();
@@ -45,19 +62,7 @@ fn a_script_run_logs_one_joint_commands_message_per_tick() {
     let dir = tempfile::tempdir().unwrap();
     let script = write(dir.path(), "s.toml", SCRIPT);
     let mcap = dir.path().join("out.mcap");
-    let out = viewer(&[
-        "--headless",
-        "--script",
-        &script,
-        "--mcap",
-        &mcap.display().to_string(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stdout = run_headless(&script, &mcap);
     assert!(stdout.contains("ran 300 of 300 ticks"), "{stdout}");
 
     let log = LogReader::open(&mcap).unwrap();
@@ -92,18 +97,7 @@ fn the_shipped_script_runs() {
     let dir = tempfile::tempdir().unwrap();
     let mcap = dir.path().join("walk.mcap");
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/walk.toml");
-    let out = viewer(&[
-        "--headless",
-        "--script",
-        script,
-        "--mcap",
-        &mcap.display().to_string(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_headless(script, &mcap);
     let log = LogReader::open(&mcap).unwrap();
     assert_eq!(log.channel("/joint_commands").unwrap().message_count, 2000);
 }

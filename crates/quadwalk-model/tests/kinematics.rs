@@ -4,6 +4,8 @@
 // Test helpers panic on purpose: a failed unwrap is a failed test.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use quadwalk_core::leg::link_names;
@@ -147,17 +149,8 @@ proptest! {
         m in (0.0f32..1.0, -0.05f32..0.05, 0.0f32..0.1, 0.0f32..0.1, 0.0f32..0.1),
         a in leg_angles(), b in leg_angles(), c in leg_angles(), d in leg_angles(),
     ) {
-        let mut config = RobotConfig::SEED;
-        config.geometry.body_length_m = g.0;
-        config.geometry.body_width_m = g.1;
-        config.geometry.leg.coax_m = g.2;
-        config.geometry.leg.femur_m = g.3;
-        config.geometry.leg.tibia_m = g.4;
-        config.mass.body_kg = m.0 + 0.01;
-        config.mass.body_com_m = [m.1, -m.1, 0.5 * m.1];
-        config.mass.coax_kg = m.2;
-        config.mass.femur_kg = m.3;
-        config.mass.tibia_kg = m.4;
+        let config =
+            common::with_geometry_and_mass(g, m.0, [m.1, -m.1, 0.5 * m.1], (m.2, m.3, m.4));
         let urdf = urdf_rs::read_from_string(&to_urdf(&config, "random").unwrap()).unwrap();
         check_chain_of(&config, &urdf, &[a, b, c, d]);
     }

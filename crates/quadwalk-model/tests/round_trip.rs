@@ -169,17 +169,7 @@ fn config() -> impl Strategy<Value = RobotConfig> {
         any::<bool>(),
     );
     (geometry, mass, servos, rest).prop_map(|(g, m, servos, r)| {
-        let mut c = RobotConfig::SEED;
-        c.geometry.body_length_m = g.0;
-        c.geometry.body_width_m = g.1;
-        c.geometry.leg.coax_m = g.2;
-        c.geometry.leg.femur_m = g.3;
-        c.geometry.leg.tibia_m = g.4;
-        c.mass.body_kg = m.0 + 0.01;
-        c.mass.body_com_m = [m.1, m.2, -m.2];
-        c.mass.coax_kg = m.3;
-        c.mass.femur_kg = m.4;
-        c.mass.tibia_kg = m.5;
+        let mut c = common::with_geometry_and_mass(g, m.0, [m.1, m.2, -m.2], (m.3, m.4, m.5));
         c.stand.height_m = r.0 * (g.3 + g.4);
         c.gait.stance_fraction = r.1;
         c.servo_move_speed_dps = r.2;

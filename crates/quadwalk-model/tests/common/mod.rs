@@ -1,6 +1,7 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
+use quadwalk_core::RobotConfig;
 use quadwalk_model::{DEFAULT_CALIBRATION, DEFAULT_URDF, ModelError, Robot};
 
 pub const URDF_NAME: &str = "robot/quadwalk.urdf";
@@ -58,4 +59,25 @@ pub fn check(error: &ModelError, file: &str, line: Option<usize>, needle: &str) 
         text.contains(needle),
         "{text:?} does not mention {needle:?}"
     );
+}
+
+/// The seed robot with another geometry `(body length, body width, coax, femur, tibia)` and mass
+/// model `(body, body COM, coax, femur, tibia)`, metres and kilograms (the body gets 10 g more
+/// so it is never massless).
+pub fn with_geometry_and_mass(
+    g: (f32, f32, f32, f32, f32),
+    body_kg: f32,
+    body_com_m: [f32; 3],
+    segments_kg: (f32, f32, f32),
+) -> RobotConfig {
+    let mut c = RobotConfig::SEED;
+    c.geometry.body_length_m = g.0;
+    c.geometry.body_width_m = g.1;
+    c.geometry.leg.coax_m = g.2;
+    c.geometry.leg.femur_m = g.3;
+    c.geometry.leg.tibia_m = g.4;
+    c.mass.body_kg = body_kg + 0.01;
+    c.mass.body_com_m = body_com_m;
+    (c.mass.coax_kg, c.mass.femur_kg, c.mass.tibia_kg) = segments_kg;
+    c
 }
