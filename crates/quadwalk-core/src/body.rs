@@ -49,6 +49,7 @@ const MIN_CADENCE: f32 = 0.1;
 
 /// What the operator asks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Mode {
     /// Walk and pose as the steering says (standing when the motion inputs are zero).
     Walk,
@@ -60,6 +61,7 @@ pub enum Mode {
 
 /// One command: the steering, the gait and the mode. Pass the latest command every tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Command {
     /// Steering inputs (targets; the body slews toward them).
     pub steering: Steering,
@@ -97,6 +99,7 @@ impl Default for Command {
 
 /// Why a tick's input was rejected. The tick still runs, on the last valid command.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum CommandError {
     /// A steering input is invalid.
     Steering(SteeringError),
@@ -118,6 +121,7 @@ impl core::fmt::Display for CommandError {
 
 /// Where the body is in its life cycle (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum BodyState {
     /// Servos held at their home degrees.
     Home,
@@ -149,6 +153,7 @@ impl BodyState {
 
 /// One foot in a tick's output.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FootState {
     /// Where the commanded joint angles put the foot, body frame (what is drawn).
     pub position_m: Vector3<f32>,
@@ -178,6 +183,7 @@ impl FootState {
 
 /// Everything one tick computed.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct TickOutput {
     /// Ticks since the body was made, starting at 1.
     pub tick: u64,

@@ -23,6 +23,7 @@ pub(crate) fn frac(x: f32) -> f32 {
 
 /// A gait: which legs move together (seed `setGait`, §2.1).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Gait {
     /// Walk (crawl): one foot at a time. Offsets LF 0, RF .5, LR .75, RR .25.
     Walk,

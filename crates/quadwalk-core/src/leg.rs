@@ -16,6 +16,7 @@ use nalgebra::Vector3;
 
 /// One of the four legs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum LegId {
     /// Left front (LF).
     LeftFront,
@@ -91,6 +92,7 @@ impl LegId {
 
 /// One of a leg's three joints.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Joint {
     /// Abduction, axis x.
     Coax,
@@ -155,6 +157,7 @@ impl JointAngles {
 
 /// Positions of a leg's joints and foot in the body frame, for drawing and the COM estimate.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct LegPoints {
     /// The coax axis point (fixed to the body).
     pub coax: Vector3<f32>,

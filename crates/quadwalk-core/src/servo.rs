@@ -97,6 +97,7 @@ pub struct ServoCalibration {
 
 /// Whether a joint command was clamped to the servo's limits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Clamp {
     /// Within limits.
     #[default]
@@ -116,6 +117,7 @@ impl Clamp {
 
 /// What one servo is told: the result of [`ServoCalibration::command`].
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct JointCommand {
     /// PCA9685 output channel.
     pub channel: u8,

@@ -13,9 +13,48 @@ use nalgebra::{Vector2, Vector3};
 
 /// The support polygon: the convex hull of the feet in stance, counter-clockwise, ground plane.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "SupportWire", into = "SupportWire")
+)]
 pub struct SupportPolygon {
     points: [Vector2<f32>; 4],
     len: usize,
+}
+
+/// [`SupportPolygon`] as serialised: all four slots and the corner count, checked on the way in
+/// (a count above four is refused), so a decoded polygon is exactly the one that was sent.
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+struct SupportWire {
+    len: u8,
+    points: [Vector2<f32>; 4],
+}
+
+#[cfg(feature = "serde")]
+impl From<SupportPolygon> for SupportWire {
+    fn from(p: SupportPolygon) -> SupportWire {
+        SupportWire {
+            len: p.points().len() as u8,
+            points: p.points,
+        }
+    }
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<SupportWire> for SupportPolygon {
+    type Error = &'static str;
+
+    fn try_from(w: SupportWire) -> Result<SupportPolygon, &'static str> {
+        if w.len > 4 {
+            return Err("a support polygon has at most four corners");
+        }
+        Ok(SupportPolygon {
+            points: w.points,
+            len: usize::from(w.len),
+        })
+    }
 }
 
 impl SupportPolygon {

@@ -11,6 +11,7 @@ use nalgebra::Vector2;
 
 /// The steering inputs.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Steering {
     /// Walk forward (+) or backward (−).
     pub forward: f32,
@@ -181,6 +182,7 @@ impl Default for Steering {
 
 /// One steering input, named by a [`SteeringError`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Input {
     /// `forward`
     Forward,
@@ -210,6 +212,7 @@ pub enum Input {
 
 /// Why steering was rejected.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum SteeringError {
     /// The input is NaN or infinite.
     NotFinite(Input),

@@ -1,0 +1,258 @@
+//! The messages: [`HostMessage`] (host → robot) and [`Report`] (robot → host).
+//!
+//! Units and frames are the core's (SI, REP-103); the motion types ([`Command`],
+//! [`TickOutput`], [`LegId`], [`Joint`]) are the core's own, so the robot and the host cannot
+//! disagree about what a field means. Robot time is in microseconds since the robot started
+//! ([`Telemetry::time_us`]); control steps are counted from 1 ([`Telemetry::step`]).
+
+use quadwalk_core::{Command, CommandError, Joint, LegId, Mode, TickOutput};
+use serde::{Deserialize, Serialize};
+
+/// One host → robot message: a request and the sequence number its answer
+/// ([`Report::Ack`], [`Report::Rejected`], [`Report::Pong`]) carries back.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HostMessage {
+    /// Chosen by the host; echoed in the answer.
+    pub seq: u32,
+    /// What the host asks for.
+    pub request: Request,
+}
+
+/// What the host asks the robot to do. Every valid request also feeds the robot's watchdog.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Request {
+    /// Are you there? Answered by [`Report::Pong`] (the host's time echoed, for the latency).
+    Ping {
+        /// The host's clock, microseconds; returned as is.
+        host_time_us: u64,
+    },
+    /// Steering, posture, gait and mode in one: the command the body runs on from now on
+    /// (or from control step `at_step`). Checked with [`Command::validate`]; answered by
+    /// [`Report::Ack`] with the step it took effect at, or [`Report::Rejected`].
+    Command {
+        /// The command.
+        command: Command,
+        /// Apply it at this control step rather than at the next one (scripts use it to play
+        /// commands at exact ticks); a step already past means the next one. The robot holds
+        /// [`SCHEDULE_LEN`] such commands at most.
+        at_step: Option<u64>,
+    },
+    /// Arm or disarm.
+    Action(Action),
+    /// Send [`Report::Telemetry`] every `every` control steps (0: never).
+    Telemetry {
+        /// Control steps between telemetry reports.
+        every: u16,
+    },
+    /// Calibration (seed §1.1): stop the body, hold every servo where it is and move one servo
+    /// to `servo_deg` on its own scale (`0..=range_deg` of its [`quadwalk_core::ServoKind`]; the
+    /// calibrated limits are what is being found, so they do not apply). The robot stays in
+    /// calibration until [`Action::Arm`] re-runs its boot.
+    ServoMove {
+        /// The leg.
+        leg: LegId,
+        /// The joint.
+        joint: Joint,
+        /// The servo's own degrees.
+        servo_deg: f32,
+    },
+}
+
+/// How many commands with an `at_step` the robot holds.
+pub const SCHEDULE_LEN: usize = 16;
+
+/// An arming action.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Action {
+    /// Safe state now: outputs off.
+    Disarm,
+    /// Leave the safe state (after a fault or [`Action::Disarm`]) or calibration: the boot runs
+    /// again (attach → home → walking position).
+    Arm,
+}
+
+/// One robot → host message.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[allow(clippy::large_enum_variant)] // `Telemetry` is most of the traffic: no point boxing it.
+pub enum Report {
+    /// The request `seq` was accepted and takes effect at control step `step`.
+    Ack {
+        /// The request's sequence number.
+        seq: u32,
+        /// The control step it took (or takes) effect at.
+        step: u64,
+    },
+    /// The request `seq` was refused and changed nothing.
+    Rejected {
+        /// The request's sequence number.
+        seq: u32,
+        /// Why.
+        reason: Rejection,
+    },
+    /// The answer to [`Request::Ping`].
+    Pong {
+        /// The request's sequence number.
+        seq: u32,
+        /// The ping's `host_time_us`, returned.
+        host_time_us: u64,
+        /// The robot's clock when it answered, microseconds.
+        robot_time_us: u64,
+    },
+    /// Something happened that nobody asked about.
+    Event {
+        /// The control step it happened at.
+        step: u64,
+        /// What happened.
+        event: Event,
+    },
+    /// One control step's result.
+    Telemetry(Telemetry),
+}
+
+/// One control step, as the robot ran it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Telemetry {
+    /// The control step, from 1 at power-up.
+    pub step: u64,
+    /// The robot's clock at the step, microseconds.
+    pub time_us: u64,
+    /// Where the robot is in its life.
+    pub phase: Phase,
+    /// The mode of the command the body runs on.
+    pub mode: Mode,
+    /// Frames the robot rejected since power-up (corrupt, foreign or malformed).
+    pub rejected_frames: u32,
+    /// Control steps that came late.
+    pub overruns: u32,
+    /// The body's output at this step: every joint command, the feet, COM, support polygon,
+    /// margin and pose. In calibration, the joints are the held pulses.
+    pub tick: TickOutput,
+}
+
+/// Where the robot is in its life (seed §1.1: attach → home → walking position → commands).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Phase {
+    /// Outputs off; the next step attaches the servos.
+    Detached,
+    /// The board is configured; outputs still off.
+    Attached,
+    /// Outputs on at the home pulses.
+    Homing,
+    /// The timed move from home to the walking position.
+    ToWalkingPosition,
+    /// In the walking position, accepting commands.
+    Ready,
+    /// One servo at a time is being moved for calibration ([`Request::ServoMove`]).
+    Calibrating,
+    /// Safe state after a bus fault, until [`Action::Arm`].
+    Fault(Fault),
+    /// Safe state on request, until [`Action::Arm`].
+    Disarmed,
+}
+
+impl Phase {
+    /// The phase's name, as shown to people.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Phase::Detached => "detached",
+            Phase::Attached => "attached",
+            Phase::Homing => "homing",
+            Phase::ToWalkingPosition => "to-walking-position",
+            Phase::Ready => "ready",
+            Phase::Calibrating => "calibrating",
+            Phase::Fault(_) => "fault",
+            Phase::Disarmed => "disarmed",
+        }
+    }
+
+    /// True in the safe state (outputs disabled).
+    pub const fn is_safe(self) -> bool {
+        matches!(
+            self,
+            Phase::Detached | Phase::Attached | Phase::Fault(_) | Phase::Disarmed
+        )
+    }
+}
+
+/// Which servo-bus operation failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Fault {
+    /// Configuring the board.
+    Attach,
+    /// Writing the pulses.
+    Write,
+    /// Switching the outputs on.
+    Enable,
+}
+
+impl Fault {
+    /// The fault's name, as shown to people.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Fault::Attach => "attach",
+            Fault::Write => "write",
+            Fault::Enable => "enable",
+        }
+    }
+}
+
+/// Something the robot reports unasked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Event {
+    /// The board is configured (outputs still off).
+    Attached,
+    /// Outputs on, servos driven to their home degrees.
+    Home,
+    /// The walking position is reached: commands are accepted from now on.
+    Ready,
+    /// No valid frame for the watchdog time (250 ms by default): walking stopped, the robot
+    /// stands.
+    Watchdog,
+    /// A bus operation failed: outputs disabled.
+    Fault(Fault),
+    /// Disarmed on request: outputs disabled.
+    Disarmed,
+    /// Calibration began: the body is stopped, servos are moved one at a time.
+    Calibrating,
+}
+
+impl core::fmt::Display for Event {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Event::Attached => f.write_str("attached"),
+            Event::Home => f.write_str("home"),
+            Event::Ready => f.write_str("ready"),
+            Event::Watchdog => f.write_str("watchdog: no command for too long, standing"),
+            Event::Fault(fault) => write!(f, "fault: {} failed, outputs off", fault.name()),
+            Event::Disarmed => f.write_str("disarmed"),
+            Event::Calibrating => f.write_str("calibrating"),
+        }
+    }
+}
+
+/// Why a request was refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Rejection {
+    /// The command is outside the robot's limits.
+    Command(CommandError),
+    /// Motion commands and calibration wait until the robot is [`Phase::Ready`].
+    NotReady,
+    /// [`Action::Arm`] only leaves a safe state or calibration.
+    NotSafe,
+    /// [`SCHEDULE_LEN`] scheduled commands are already waiting.
+    ScheduleFull,
+    /// The servo degrees are not finite or outside the servo's range.
+    ServoRange,
+}
+
+impl core::fmt::Display for Rejection {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Rejection::Command(e) => e.fmt(f),
+            Rejection::NotReady => f.write_str("not ready"),
+            Rejection::NotSafe => f.write_str("not in a fault, disarmed or calibrating"),
+            Rejection::ScheduleFull => f.write_str("too many scheduled commands"),
+            Rejection::ServoRange => f.write_str("servo degrees outside the servo's range"),
+        }
+    }
+}
