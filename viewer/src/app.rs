@@ -5,14 +5,15 @@
 use crate::batch::Batches;
 use crate::camera::OrbitCamera;
 use crate::gpu::{FrameRenderer, Gpu, HUD_REFRESH_HZ, HudDraw, HudFrame, Viewport};
-use crate::hud::{self, HudInfo, HudMode};
+use crate::hud::{self, HudInfo, HudMode, RobotPanel};
 use crate::input::{Action, Controls, key_from_winit};
 use crate::logio::LogSession;
+use crate::remote::{Calibration, RobotSession};
 use crate::replay::Player;
 use crate::scene::{self, BodyView, SceneOptions, Trails, color};
 use crate::sim::Sim;
 use crate::telemetry::History;
-use quadwalk_core::TickOutput;
+use quadwalk_core::{Command, TickOutput};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -33,6 +34,21 @@ pub enum Source {
         controls: Controls,
         /// The log.
         log: LogSession,
+    },
+    /// A robot over the link (`--serial`), steered live.
+    Robot {
+        /// The link and what the robot reported.
+        session: RobotSession,
+        /// Keys, sliders, gamepad.
+        controls: Controls,
+        /// The log of the robot's ticks.
+        log: LogSession,
+        /// The calibration panel's state.
+        calibration: Calibration,
+        /// Where the calibration panel saves (`--robot DIR`'s calibration.toml).
+        save_to: Option<std::path::PathBuf>,
+        /// The robot's URDF (saved calibrations are checked against it).
+        urdf: String,
     },
     /// A recorded log.
     Replay {
@@ -122,7 +138,7 @@ pub fn run(source: Source, options: WindowOptions) -> Result<Option<String>, Str
         hud_dirty: true,
     };
     app.hud_visible = !app.options.no_hud;
-    if let Source::Live { log, .. } = &mut app.source {
+    if let Source::Live { log, .. } | Source::Robot { log, .. } = &mut app.source {
         // Logging is on from the start unless --no-log.
         if log.autostart() {
             log.start()?;
@@ -131,7 +147,18 @@ pub fn run(source: Source, options: WindowOptions) -> Result<Option<String>, Str
     event_loop
         .run_app(&mut app)
         .map_err(|e| format!("window event loop failed: {e}"))?;
-    if let Source::Live { log, .. } = &mut app.source {
+    if let Source::Robot { session, .. } = &mut app.source {
+        // Leave the robot standing rather than walking until its watchdog bites.
+        session.send(quadwalk_link::Request::Command {
+            command: Command {
+                gait: session.acked().gait,
+                ..Command::STAND
+            },
+            at_step: None,
+        });
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    if let Source::Live { log, .. } | Source::Robot { log, .. } = &mut app.source {
         log.stop()?;
     }
     match app.error {
@@ -152,6 +179,7 @@ impl App {
     fn init(&mut self, event_loop: &ActiveEventLoop) -> Result<(), String> {
         let title = match &self.source {
             Source::Live { .. } => "quadwalk-viewer".to_owned(),
+            Source::Robot { session, .. } => format!("quadwalk-viewer: robot on {}", session.port()),
             Source::Replay { name, .. } => format!("quadwalk-viewer: replay {name}"),
         };
         let [w, h] = self.options.size;
@@ -230,7 +258,7 @@ impl App {
             return;
         };
         match &mut self.source {
-            Source::Live { controls, log, .. } => match controls.key(key, pressed) {
+            Source::Live { controls, log, .. } | Source::Robot { controls, log, .. } => match controls.key(key, pressed) {
                 Some(Action::Quit) => event_loop.exit(),
                 Some(Action::ToggleHud) => self.hud_visible = !self.hud_visible,
                 Some(Action::ToggleLog) => {
@@ -262,7 +290,8 @@ impl App {
         let Some(g) = self.gamepad.as_mut() else {
             return;
         };
-        let Source::Live { controls, .. } = &mut self.source else {
+        let (Source::Live { controls, .. } | Source::Robot { controls, .. }) = &mut self.source
+        else {
             while g.next_event().is_some() {}
             return;
         };
@@ -313,6 +342,33 @@ impl App {
                 match failure {
                     Some(e) => Err(e),
                     None => Ok(*sim.last()),
+                }
+            }
+            Source::Robot {
+                session,
+                controls,
+                log,
+                calibration,
+                save_to,
+                urdf,
+            } => {
+                controls.update(dt as f32);
+                let command = controls.command();
+                serve_calibration(session, calibration, save_to.as_deref(), urdf);
+                let mut failure = None;
+                let trails = &mut self.trails;
+                let history = &mut self.history;
+                session.update(Instant::now(), &command, |t, acked| {
+                    let time_ns = t.time_us.saturating_mul(1_000);
+                    if let Err(e) = log.record(time_ns, acked, &t.tick) {
+                        failure.get_or_insert(e);
+                    }
+                    trails.push(&BodyView::from(&t.tick));
+                    history.push(t.time_us as f64 / 1e6, &t.tick);
+                });
+                match failure {
+                    Some(e) => Err(e),
+                    None => Ok(*session.last()),
                 }
             }
             Source::Replay { player, .. } => {
@@ -378,6 +434,16 @@ impl App {
                 log.status().to_owned(),
                 true,
             ),
+            Source::Robot { session, log, .. } => (
+                session.telemetry().map_or(0.0, |t| t.time_us as f64 / 1e6),
+                session.telemetry().map_or(0, |t| {
+                    u32::try_from(t.step.saturating_mul(1_000_000) / t.time_us.max(1))
+                        .unwrap_or(0)
+                }),
+                format!("robot {}", session.port()),
+                log.status().to_owned(),
+                true,
+            ),
             Source::Replay {
                 player,
                 name,
@@ -423,6 +489,23 @@ impl App {
             let mut mode = match &mut self.source {
                 Source::Live { controls, .. } => HudMode::Live(controls),
                 Source::Replay { player, .. } => HudMode::Replay(player),
+                Source::Robot {
+                    session,
+                    controls,
+                    calibration,
+                    save_to,
+                    ..
+                } => HudMode::Robot(
+                    controls,
+                    RobotPanel {
+                        port: session.port().to_string(),
+                        health: session.health.summary(),
+                        phase: session.phase().map(|p| p.name()),
+                        events: session.events().map(str::to_owned).collect(),
+                        calibration,
+                        save_to: save_to.as_ref().map(|p| p.display().to_string()),
+                    },
+                ),
             };
             let (result, full) = hud::run(&ctx, raw, &info, &mut mode);
             gfx.egui
@@ -435,7 +518,7 @@ impl App {
             };
             if result.toggle_log
                 && toggle_possible
-                && let Source::Live { log, .. } = &mut self.source
+                && let Source::Live { log, .. } | Source::Robot { log, .. } = &mut self.source
             {
                 log.toggle()?;
             }
@@ -494,6 +577,33 @@ impl App {
     }
 }
 
+/// Sends the calibration panel's servo moves, and handles its save and done buttons.
+fn serve_calibration(
+    session: &mut RobotSession,
+    calibration: &mut Calibration,
+    save_to: Option<&std::path::Path>,
+    urdf: &str,
+) {
+    if let Some(request) = calibration.move_to_send() {
+        session.send(request);
+    }
+    if std::mem::take(&mut calibration.save_requested) {
+        calibration.status = match save_to {
+            Some(path) => match calibration.save(path, urdf) {
+                Ok(_) => format!("saved {}", path.display()),
+                Err(e) => e,
+            },
+            None => "start the viewer with --robot DIR to save into DIR/calibration.toml".to_owned(),
+        };
+    }
+    if std::mem::take(&mut calibration.leave_requested) {
+        session.send(quadwalk_link::Request::Action(quadwalk_link::Action::Arm));
+        calibration.moving = false;
+        calibration.reset_sent();
+        calibration.status = "re-arming: the robot boots back to its walking position".to_owned();
+    }
+}
+
 impl ApplicationHandler for App {
     fn resumed(&mut self, event_loop: &ActiveEventLoop) {
         if self.gfx.is_none()
@@ -526,7 +636,9 @@ impl ApplicationHandler for App {
                 gfx.surface.configure(&gfx.gpu.device, &gfx.config);
             }
             WindowEvent::Focused(false) => {
-                if let Source::Live { controls, .. } = &mut self.source {
+                if let Source::Live { controls, .. } | Source::Robot { controls, .. } =
+                    &mut self.source
+                {
                     controls.release_all();
                 }
             }

@@ -44,8 +44,13 @@ pub struct Args {
     #[arg(long)]
     pub no_hud: bool,
     /// Play FILE.mcap back in the window (pause, seek, speed).
-    #[arg(long, value_name = "FILE.mcap")]
+    #[arg(long, value_name = "FILE.mcap", conflicts_with = "serial")]
     pub replay: Option<PathBuf>,
+    /// Steer a robot over quadwalk-link and show and log what it commands: a serial port
+    /// (`/dev/ttyACM0`, the virtual robot's `/dev/pts/N`) or `tcp:HOST:PORT`. With
+    /// --headless --script, plays the script on the robot.
+    #[arg(long, value_name = "PORT")]
+    pub serial: Option<String>,
     /// A robot directory (quadwalk.urdf + calibration.toml) instead of the default robot.
     #[arg(long, value_name = "DIR")]
     pub robot: Option<PathBuf>,
@@ -157,6 +162,12 @@ pub fn check(args: &Args) -> Result<(), Failure> {
     {
         return Err(usage(format!("--exit-after must be positive, not {s}")));
     }
+    if args.serial.as_deref() == Some("") {
+        return Err(usage("--serial needs a port: a device path or tcp:HOST:PORT"));
+    }
+    if args.serial.is_some() && args.screenshot.is_some() {
+        return Err(usage("--screenshot cannot be used with --serial"));
+    }
     if let Some(path) = &args.replay
         && !path.is_file()
     {
@@ -217,6 +228,27 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         };
         let script = script::load(script_path, &robot.config).map_err(Failure::Usage)?;
         let rate_hz = script.rate_hz.unwrap_or(args.rate);
+        if let Some(port) = &args.serial {
+            let summary = crate::remote::run_script(
+                crate::link::Port::parse(port),
+                &script,
+                &robot.config,
+                rate_hz,
+                mcap,
+                &log_robot,
+                &STOP,
+            )
+            .map_err(Failure::Runtime)?;
+            println!(
+                "ran {} ticks ({:.2} s at {rate_hz} Hz) on the robot at {port} from its step {} in {:.2} s; log {}",
+                summary.ticks,
+                summary.ticks as f64 / f64::from(rate_hz),
+                summary.first_step,
+                summary.wall_s,
+                mcap.display()
+            );
+            return Ok(());
+        }
         let summary = headless::run(&headless::HeadlessRun {
             script: &script,
             script_name: script_path.display().to_string(),
@@ -260,7 +292,6 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             rate_hz: replay.rate_hz,
         }
     } else {
-        let sim = crate::sim::Sim::new(robot.config, args.rate).map_err(Failure::Usage)?;
         let (dir, first) = match &args.log {
             Some(file) => (
                 file.parent()
@@ -274,10 +305,28 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         if args.no_log {
             log.disable_autostart();
         }
-        app::Source::Live {
-            sim,
-            controls: crate::input::Controls::default(),
-            log,
+        let controls = crate::input::Controls::default();
+        match &args.serial {
+            Some(port) => app::Source::Robot {
+                session: crate::remote::RobotSession::connect(
+                    crate::link::Port::parse(port),
+                    &robot.config,
+                )
+                .map_err(Failure::Usage)?,
+                controls,
+                log,
+                calibration: crate::remote::Calibration::default(),
+                save_to: args
+                    .robot
+                    .as_ref()
+                    .map(|dir| dir.join(quadwalk_model::CALIBRATION_FILE)),
+                urdf: robot.urdf.clone(),
+            },
+            None => app::Source::Live {
+                sim: crate::sim::Sim::new(robot.config, args.rate).map_err(Failure::Usage)?,
+                controls,
+                log,
+            },
         }
     };
     if let Some(report) = app::run(source, options).map_err(Failure::Runtime)? {
@@ -376,6 +425,11 @@ mod tests {
             "--bench-frames must be at least 1",
         );
         check_usage(&["--exit-after", "0"], "--exit-after must be positive");
+        check_usage(&["--serial", ""], "--serial needs a port");
+        check_usage(
+            &["--serial", "tcp:x:1", "--replay", "a.mcap"],
+            "cannot be used with",
+        );
     }
 
     #[test]

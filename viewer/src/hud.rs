@@ -46,6 +46,25 @@ pub enum HudMode<'a> {
     Replay(&'a mut Player),
     /// A still (screenshots of scripted runs): nothing to change.
     Still,
+    /// A robot over the link (`--serial`): the sliders steer it; its link health, events and
+    /// the calibration panel.
+    Robot(&'a mut Controls, RobotPanel<'a>),
+}
+
+/// The robot's part of the HUD in live mode.
+pub struct RobotPanel<'a> {
+    /// The port.
+    pub port: String,
+    /// The link health line.
+    pub health: String,
+    /// The robot's phase ("ready", "calibrating", …), once known.
+    pub phase: Option<&'static str>,
+    /// The robot's latest events, oldest first.
+    pub events: Vec<String>,
+    /// Calibration: the servo being moved and what was found.
+    pub calibration: &'a mut crate::remote::Calibration,
+    /// Where "save" writes, if anywhere.
+    pub save_to: Option<String>,
 }
 
 /// What the HUD returns.
@@ -85,6 +104,11 @@ pub fn show(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &mut HudMode<'_>) -> Hu
                     HudMode::Live(controls) => sliders(ui, controls),
                     HudMode::Replay(player) => replay_controls(ui, player),
                     HudMode::Still => {}
+                    HudMode::Robot(controls, panel) => {
+                        robot_panel(ui, panel);
+                        ui.separator();
+                        sliders(ui, controls);
+                    }
                 }
                 ui.separator();
                 joints(ui, info.out);
@@ -118,7 +142,7 @@ fn status(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &HudMode<'_>) -> bool {
         row(ui, "source", info.source.to_owned());
         row(ui, "gait", out.gait.name().to_owned());
         row(ui, "state", out.state.name().to_owned());
-        if let HudMode::Live(c) = mode {
+        if let HudMode::Live(c) | HudMode::Robot(c, _) = mode {
             row(ui, "mode", format!("{:?}", c.mode).to_lowercase());
         }
         row(
@@ -159,7 +183,9 @@ fn status(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &HudMode<'_>) -> bool {
         ui.label("log");
         ui.monospace(info.log);
     });
-    if matches!(mode, HudMode::Live(_)) && ui.button("start / stop log (L)").clicked() {
+    if matches!(mode, HudMode::Live(_) | HudMode::Robot(..))
+        && ui.button("start / stop log (L)").clicked()
+    {
         toggle = true;
     }
     let s = &out.steering;
@@ -175,6 +201,89 @@ fn status(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &HudMode<'_>) -> bool {
         ui.colored_label(CLAMP_RED, format!("rejected: {e}"));
     }
     toggle
+}
+
+/// The link, the robot's events and the calibration panel.
+fn robot_panel(ui: &mut egui::Ui, panel: &mut RobotPanel<'_>) {
+    ui.label(RichText::new(format!("robot on {}", panel.port)).strong());
+    ui.label(format!("phase: {}", panel.phase.unwrap_or("unknown")));
+    ui.label(RichText::new(&panel.health).monospace().small());
+    for line in &panel.events {
+        ui.label(RichText::new(line).small());
+    }
+    egui::CollapsingHeader::new("calibrate servos")
+        .default_open(false)
+        .show(ui, |ui| calibration_panel(ui, panel));
+}
+
+fn calibration_panel(ui: &mut egui::Ui, panel: &mut RobotPanel<'_>) {
+    use crate::remote::Field;
+    let c = &mut *panel.calibration;
+    ui.label(
+        RichText::new(
+            "Stand the robot, then pick a servo and move it: the body stops and every other \
+             servo holds. Note home, zero (leg straight down) and the limits, then save.",
+        )
+        .small(),
+    );
+    egui::ComboBox::from_label("servo")
+        .selected_text(c.leg.joint_name(c.joint))
+        .show_ui(ui, |ui| {
+            for leg in LegId::ALL {
+                for joint in Joint::ALL {
+                    let selected = (c.leg, c.joint) == (leg, joint);
+                    if ui.selectable_label(selected, leg.joint_name(joint)).clicked() {
+                        c.leg = leg;
+                        c.joint = joint;
+                    }
+                }
+            }
+        });
+    ui.add(
+        egui::Slider::new(&mut c.servo_deg, 0.0..=270.0)
+            .text("servo °")
+            .fixed_decimals(1),
+    );
+    c.moving |= ui.button("move this servo").clicked();
+    ui.horizontal(|ui| {
+        for (name, field) in [
+            ("home", Field::Home),
+            ("zero", Field::Zero),
+            ("min", Field::Min),
+            ("max", Field::Max),
+        ] {
+            if ui.button(format!("= {name}")).clicked() {
+                c.set(field);
+            }
+        }
+    });
+    let found = c.found[c.leg.index()][c.joint.index()];
+    let show = |v: Option<f32>| v.map_or_else(|| "–".to_owned(), |v| format!("{v:.1}"));
+    ui.monospace(format!(
+        "home {}  zero {}  min {}  max {}",
+        show(found.home),
+        show(found.zero),
+        show(found.min),
+        show(found.max)
+    ));
+    ui.horizontal(|ui| {
+        match &panel.save_to {
+            Some(path) => {
+                if ui.button("save").on_hover_text(path.as_str()).clicked() {
+                    c.save_requested = true;
+                }
+            }
+            None => {
+                ui.label(RichText::new("start with --robot DIR to save").small());
+            }
+        }
+        if ui.button("done (re-arm)").clicked() {
+            c.leave_requested = true;
+        }
+    });
+    if !c.status.is_empty() {
+        ui.label(RichText::new(&c.status).small());
+    }
 }
 
 /// The seed's six sliders, in `Steering::from_seed` order, plus the speed.

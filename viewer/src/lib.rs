@@ -8,7 +8,9 @@
 //! keys / sliders / gamepad → [`input::Controls`] → `Command` → [`sim::Sim`] (fixed-rate
 //! accumulator, `Body::tick`) → `TickOutput` → {[`logio`] (MCAP), [`scene`] → [`batch::Batches`]
 //! → [`render`] (wgpu), [`hud`] (egui)}. A replay swaps the first two for [`replay::Player`] over
-//! ticks rebuilt from a log ([`logio::load_replay`]).
+//! ticks rebuilt from a log ([`logio::load_replay`]). Live mode (`--serial PORT`) swaps them for
+//! [`remote::RobotSession`]: the command goes to the robot over [`link`], and the robot's own
+//! ticks come back as telemetry.
 //!
 //! ## Layers
 //! - **pure** (unit-tested without a GPU): [`script`] (TOML scripts, one-line errors with line
@@ -34,7 +36,9 @@ pub mod gpu;
 pub mod headless;
 pub mod hud;
 pub mod input;
+pub mod link;
 pub mod logio;
+pub mod remote;
 pub mod render;
 pub mod replay;
 pub mod scene;

@@ -11,6 +11,7 @@
 //! [`Robot::load`] reads both and builds the core's [`RobotConfig`] from them, checking every
 //! assumption the core makes; [`Robot::default_robot`] is the default robot embedded at compile
 //! time, so the viewer needs no files; [`to_urdf`] writes a configuration back out as URDF;
+//! [`edit_calibration`] writes calibration results back into the file, keeping its comments;
 //! [`codegen::rust_source`] turns a configuration into Rust source for the firmware's `const`
 //! configuration (the `quadwalk-config` crate does that at build time).
 //!
@@ -47,12 +48,14 @@
 
 mod calibration;
 pub mod codegen;
+mod edit;
 mod error;
 mod lines;
 mod robot;
 mod urdf;
 
 pub use calibration::to_calibration_toml;
+pub use edit::{ServoEdit, edit_calibration};
 pub use error::{ErrorKind, ModelError};
 pub use robot::{
     CALIBRATION_FILE, DEFAULT_CALIBRATION, DEFAULT_URDF, LIMIT_TOLERANCE_RAD, LimitMismatch, Robot,

@@ -1,0 +1,433 @@
+//! The viewer's end of `quadwalk-link`: one connection to a robot — a serial port (the Teensy's
+//! USB serial, or the virtual robot's pseudo-terminal) or loopback TCP — kept open by a thread
+//! that reconnects after an unplug, and the link's health for the HUD.
+//!
+//! The thread only moves bytes: frames the app queues with [`RobotLink::send`] go out, frames
+//! that come in are decoded and handed over as [`LinkEvent`]s, read with [`RobotLink::poll`].
+//! Requests queued while the link is down are dropped, never sent late: a stale walk command
+//! must not reach a robot that was just plugged back in.
+
+use quadwalk_link::{DecodeError, Decoder, HostMessage, MAX_FRAME, Report, Request, encode};
+use std::io::{ErrorKind, Read, Write};
+use std::net::TcpStream;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// How long the thread waits between attempts to (re)open the port.
+pub const RECONNECT_INTERVAL: Duration = Duration::from_millis(500);
+/// How long one read waits for bytes before the thread looks at its send queue again.
+const READ_TIMEOUT: Duration = Duration::from_millis(2);
+
+/// Where the robot is.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Port {
+    /// A serial device, e.g. `/dev/ttyACM0` or the virtual robot's `/dev/pts/N`.
+    Device(PathBuf),
+    /// `tcp:HOST:PORT`: a robot (usually the virtual one) on TCP.
+    Tcp(String),
+}
+
+impl Port {
+    /// `tcp:HOST:PORT` is TCP; anything else is a device path.
+    pub fn parse(text: &str) -> Port {
+        match text.strip_prefix("tcp:") {
+            Some(addr) => Port::Tcp(addr.to_owned()),
+            None => Port::Device(PathBuf::from(text)),
+        }
+    }
+}
+
+impl std::fmt::Display for Port {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Port::Device(p) => write!(f, "{}", p.display()),
+            Port::Tcp(a) => write!(f, "tcp:{a}"),
+        }
+    }
+}
+
+/// What the link thread reports.
+#[derive(Clone, Debug, PartialEq)]
+#[allow(clippy::large_enum_variant)] // telemetry is most of the traffic: no point boxing it
+pub enum LinkEvent {
+    /// The port is open.
+    Connected,
+    /// The port closed or could not be opened; the thread retries every
+    /// [`RECONNECT_INTERVAL`].
+    Disconnected(String),
+    /// A frame from the robot.
+    Report(Report),
+    /// A frame that did not decode (corrupted on the way, or another protocol version).
+    Rejected(DecodeError),
+}
+
+/// A byte stream to the robot.
+trait Connection: Read + Write + Send {}
+impl<T: Read + Write + Send> Connection for T {}
+
+fn open(port: &Port) -> Result<Box<dyn Connection>, String> {
+    match port {
+        Port::Device(path) => {
+            let name = path.to_string_lossy();
+            // USB CDC ignores the baud rate; a real UART would use it.
+            let serial = serialport::new(name.as_ref(), 115_200)
+                .timeout(READ_TIMEOUT)
+                .open()
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+            Ok(Box::new(serial))
+        }
+        Port::Tcp(addr) => {
+            let stream = TcpStream::connect(addr).map_err(|e| format!("tcp:{addr}: {e}"))?;
+            stream
+                .set_read_timeout(Some(READ_TIMEOUT))
+                .map_err(|e| format!("tcp:{addr}: {e}"))?;
+            let _ = stream.set_nodelay(true);
+            Ok(Box::new(stream))
+        }
+    }
+}
+
+/// A connection to a robot, kept open by a background thread.
+pub struct RobotLink {
+    port: Port,
+    outgoing: Sender<HostMessage>,
+    incoming: Receiver<LinkEvent>,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+    next_seq: u32,
+    epoch: Instant,
+}
+
+impl RobotLink {
+    /// Starts the thread that opens `port` (and reopens it after any failure).
+    pub fn connect(port: Port) -> RobotLink {
+        let (outgoing, to_send) = mpsc::channel::<HostMessage>();
+        let (events, incoming) = mpsc::channel();
+        let stop = Arc::new(AtomicBool::new(false));
+        let thread = {
+            let port = port.clone();
+            let stop = Arc::clone(&stop);
+            std::thread::Builder::new()
+                .name("quadwalk-link".to_owned())
+                .spawn(move || io_thread(&port, &to_send, &events, &stop))
+                .ok()
+        };
+        RobotLink {
+            port,
+            outgoing,
+            incoming,
+            stop,
+            thread,
+            next_seq: 1,
+            epoch: Instant::now(),
+        }
+    }
+
+    /// The port.
+    pub fn port(&self) -> &Port {
+        &self.port
+    }
+
+    /// Queues `request`; returns its sequence number (the robot's answer carries it).
+    pub fn send(&mut self, request: Request) -> u32 {
+        let seq = self.next_seq;
+        self.next_seq = self.next_seq.wrapping_add(1).max(1);
+        // A send fails only when the thread is gone, which `poll` reports.
+        let _ = self.outgoing.send(HostMessage { seq, request });
+        seq
+    }
+
+    /// Sends a ping stamped with [`RobotLink::host_time_us`].
+    pub fn ping(&mut self) -> u32 {
+        let host_time_us = self.host_time_us();
+        self.send(Request::Ping { host_time_us })
+    }
+
+    /// Microseconds since the link was made: the clock of pings.
+    pub fn host_time_us(&self) -> u64 {
+        u64::try_from(self.epoch.elapsed().as_micros()).unwrap_or(u64::MAX)
+    }
+
+    /// Everything the thread reported since the last call.
+    pub fn poll(&mut self) -> Vec<LinkEvent> {
+        let mut events = Vec::new();
+        loop {
+            match self.incoming.try_recv() {
+                Ok(e) => events.push(e),
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Disconnected) => {
+                    events.push(LinkEvent::Disconnected("the link thread stopped".to_owned()));
+                    break;
+                }
+            }
+        }
+        events
+    }
+
+    /// Waits up to `timeout` for the next event.
+    pub fn wait(&mut self, timeout: Duration) -> Option<LinkEvent> {
+        self.incoming.recv_timeout(timeout).ok()
+    }
+}
+
+impl Drop for RobotLink {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn io_thread(
+    port: &Port,
+    to_send: &Receiver<HostMessage>,
+    events: &Sender<LinkEvent>,
+    stop: &AtomicBool,
+) {
+    let mut last_error = String::new();
+    while !stop.load(Ordering::Relaxed) {
+        // Whatever was queued while the link was down is stale.
+        while to_send.try_recv().is_ok() {}
+        match open(port) {
+            Ok(mut conn) => {
+                if events.send(LinkEvent::Connected).is_err() {
+                    return;
+                }
+                last_error = pump(conn.as_mut(), to_send, events, stop);
+                if events
+                    .send(LinkEvent::Disconnected(last_error.clone()))
+                    .is_err()
+                {
+                    return;
+                }
+            }
+            Err(e) => {
+                if e != last_error {
+                    if events.send(LinkEvent::Disconnected(e.clone())).is_err() {
+                        return;
+                    }
+                    last_error = e;
+                }
+            }
+        }
+        let until = Instant::now() + RECONNECT_INTERVAL;
+        while Instant::now() < until && !stop.load(Ordering::Relaxed) {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+/// Moves bytes both ways until the connection fails or `stop`; returns why it ended.
+fn pump(
+    conn: &mut dyn Connection,
+    to_send: &Receiver<HostMessage>,
+    events: &Sender<LinkEvent>,
+    stop: &AtomicBool,
+) -> String {
+    let mut decoder = Decoder::<Report>::new();
+    let mut frame = [0u8; MAX_FRAME];
+    let mut buf = [0u8; 4096];
+    while !stop.load(Ordering::Relaxed) {
+        loop {
+            match to_send.try_recv() {
+                Ok(message) => match encode(&message, &mut frame) {
+                    Ok(bytes) => {
+                        if let Err(e) = conn.write_all(bytes).and_then(|()| conn.flush()) {
+                            return format!("write failed: {e}");
+                        }
+                    }
+                    // Host messages are small: this is a bug, and the robot would reject it.
+                    Err(e) => return format!("cannot encode a request: {e}"),
+                },
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Disconnected) => return "the viewer closed the link".to_owned(),
+            }
+        }
+        match conn.read(&mut buf) {
+            Ok(0) => return "the robot closed the connection".to_owned(),
+            Ok(n) => {
+                let mut gone = false;
+                decoder.feed(&buf[..n], |result| {
+                    let event = match result {
+                        Ok(report) => LinkEvent::Report(report),
+                        Err(e) => LinkEvent::Rejected(e),
+                    };
+                    gone |= events.send(event).is_err();
+                });
+                if gone {
+                    return "the viewer closed the link".to_owned();
+                }
+            }
+            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock) => {}
+            Err(e) if e.kind() == ErrorKind::Interrupted => {}
+            Err(e) => return format!("read failed: {e}"),
+        }
+    }
+    "stopped".to_owned()
+}
+
+/// The link's health, as the HUD shows it: kept by the app from the events it polls.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Health {
+    /// The port is open.
+    pub connected: bool,
+    /// Why it is not, when it is not.
+    pub last_error: Option<String>,
+    /// Times the link came up.
+    pub connections: u32,
+    /// Telemetry frames in the last second.
+    pub telemetry_hz: f32,
+    /// Frames from the robot that did not decode.
+    pub rejected_here: u64,
+    /// Frames the robot could not decode (from its telemetry).
+    pub rejected_there: u32,
+    /// Round trip of the latest ping, milliseconds.
+    pub latency_ms: Option<f32>,
+    /// Telemetry steps that never arrived (gaps in the step numbers).
+    pub lost_steps: u64,
+    telemetry_times: std::collections::VecDeque<Instant>,
+    last_step: Option<u64>,
+}
+
+impl Health {
+    /// Takes one event into account at `now`; `host_time_us` is the link's clock.
+    pub fn note(&mut self, event: &LinkEvent, now: Instant, host_time_us: u64) {
+        match event {
+            LinkEvent::Connected => {
+                self.connected = true;
+                self.last_error = None;
+                self.connections += 1;
+                self.last_step = None;
+            }
+            LinkEvent::Disconnected(e) => {
+                self.connected = false;
+                self.last_error = Some(e.clone());
+                self.telemetry_times.clear();
+                self.telemetry_hz = 0.0;
+            }
+            LinkEvent::Rejected(_) => self.rejected_here += 1,
+            LinkEvent::Report(Report::Telemetry(t)) => {
+                self.telemetry_times.push_back(now);
+                self.rejected_there = t.rejected_frames;
+                if let Some(last) = self.last_step
+                    && t.step > last + 1
+                {
+                    self.lost_steps += t.step - last - 1;
+                }
+                self.last_step = Some(t.step);
+            }
+            LinkEvent::Report(Report::Pong {
+                host_time_us: sent,
+                ..
+            }) => {
+                self.latency_ms = Some(host_time_us.saturating_sub(*sent) as f32 / 1_000.0);
+            }
+            LinkEvent::Report(_) => {}
+        }
+        while self
+            .telemetry_times
+            .front()
+            .is_some_and(|t| now.duration_since(*t) > Duration::from_secs(1))
+        {
+            self.telemetry_times.pop_front();
+        }
+        self.telemetry_hz = self.telemetry_times.len() as f32;
+    }
+
+    /// One line for the HUD.
+    pub fn summary(&self) -> String {
+        if !self.connected {
+            return format!(
+                "disconnected ({}), retrying",
+                self.last_error.as_deref().unwrap_or("not yet connected")
+            );
+        }
+        let latency = self
+            .latency_ms
+            .map_or_else(|| "–".to_owned(), |ms| format!("{ms:.1} ms"));
+        format!(
+            "{:.0} Hz telemetry, latency {latency}, rejected {} here / {} on the robot, {} steps lost",
+            self.telemetry_hz, self.rejected_here, self.rejected_there, self.lost_steps
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quadwalk_link::{Phase, Telemetry};
+
+    #[test]
+    fn ports_parse() {
+        assert_eq!(
+            Port::parse("tcp:127.0.0.1:5760"),
+            Port::Tcp("127.0.0.1:5760".into())
+        );
+        assert_eq!(
+            Port::parse("/dev/ttyACM0"),
+            Port::Device("/dev/ttyACM0".into())
+        );
+        assert_eq!(Port::parse("tcp:x:1").to_string(), "tcp:x:1");
+    }
+
+    fn telemetry(step: u64, rejected: u32) -> LinkEvent {
+        let mut body = quadwalk_core::Body::new(quadwalk_core::RobotConfig::SEED).unwrap();
+        LinkEvent::Report(Report::Telemetry(Telemetry {
+            step,
+            time_us: step * 10_000,
+            phase: Phase::Ready,
+            mode: quadwalk_core::Mode::Stand,
+            rejected_frames: rejected,
+            overruns: 0,
+            tick: body.tick(0.01, &quadwalk_core::Command::STAND),
+        }))
+    }
+
+    #[test]
+    fn health_counts_rate_gaps_errors_and_latency() {
+        let mut h = Health::default();
+        let t0 = Instant::now();
+        assert!(h.summary().starts_with("disconnected"));
+        h.note(&LinkEvent::Connected, t0, 0);
+        for step in 1..=50 {
+            h.note(&telemetry(step, 0), t0 + Duration::from_millis(step * 10), 0);
+        }
+        h.note(&telemetry(53, 2), t0 + Duration::from_millis(530), 0);
+        assert_eq!(h.telemetry_hz, 51.0);
+        assert_eq!(h.lost_steps, 2);
+        assert_eq!(h.rejected_there, 2);
+        h.note(&LinkEvent::Rejected(DecodeError::Crc), t0, 0);
+        assert_eq!(h.rejected_here, 1);
+        let pong = LinkEvent::Report(Report::Pong {
+            seq: 1,
+            host_time_us: 1_000,
+            robot_time_us: 5,
+        });
+        h.note(&pong, t0, 3_500);
+        assert_eq!(h.latency_ms, Some(2.5));
+        // Two seconds later the old telemetry has aged out of the rate.
+        h.note(&telemetry(300, 2), t0 + Duration::from_secs(3), 0);
+        assert_eq!(h.telemetry_hz, 1.0);
+        assert!(h.summary().contains("1 Hz telemetry"), "{}", h.summary());
+        h.note(&LinkEvent::Disconnected("gone".into()), t0, 0);
+        assert!(h.summary().contains("gone"));
+        assert_eq!(h.connections, 1);
+    }
+
+    #[test]
+    fn a_link_to_nowhere_reports_and_keeps_trying() {
+        // A port that cannot open: the thread says why, once, and the link stays usable.
+        let mut link = RobotLink::connect(Port::Device("/nonexistent/tty".into()));
+        let event = link.wait(Duration::from_secs(5));
+        match event {
+            Some(LinkEvent::Disconnected(e)) => assert!(e.contains("/nonexistent/tty"), "{e}"),
+            other => panic!("expected a disconnect, got {other:?}"),
+        }
+        assert!(link.send(Request::Ping { host_time_us: 0 }) > 0);
+    }
+}
