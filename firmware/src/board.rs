@@ -7,7 +7,7 @@
 //! | 18 | LPI2C1 SDA | PCA9685 SDA |
 //! | 2 | GPIO4.04 output | PCA9685 OE (active low: high = all outputs off) |
 //! | 13 | GPIO2.03 output | on-board LED: heartbeat |
-//! | USB | USB1, CDC-ACM serial | host: commands in, replies/events/telemetry out |
+//! | USB | USB1, CDC-ACM serial | host: `quadwalk-link` frames (requests in; answers, events, telemetry out) |
 //!
 //! Clocks are teensy4-bsp's policy: 600 MHz core, PERCLK 1 MHz (PIT), LPI2C 8 MHz.
 

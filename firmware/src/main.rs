@@ -3,15 +3,15 @@
 //! - **Pins**: 19 SCL / 18 SDA → PCA9685 (address 0x40) on LPI2C1 at 1 MHz (400 kHz with the
 //!   `i2c-400khz` feature); 2 → PCA9685 OE (high = servo outputs off); 13 → LED heartbeat.
 //! - **Rates**: the control step runs on PIT channel 2 at `config::SETTINGS.control_rate_hz`
-//!   (100 Hz): drain the received commands, one `Body::tick`, one I2C burst of the 12 pulses.
-//!   USB full-speed CDC-ACM serial carries commands in and replies, events and telemetry
-//!   (10 Hz) out.
+//!   (100 Hz): feed the received bytes to the robot, one `Body::tick`, one I2C burst of the 12
+//!   pulses. USB full-speed CDC-ACM serial carries `quadwalk-link` frames: requests in;
+//!   answers, events and telemetry (every control step) out.
 //! - **Expected behaviour**: the LED lights at power-up, blinks at 2 Hz while the robot boots
 //!   (attach → home for 1 s → timed move to the walking position), at 1 Hz once it accepts
-//!   commands (`e ready` on the serial port), at 5 Hz in the safe state after a fault or `x`.
-//!   A panic turns the servo outputs off through OE and blinks S.O.S.
+//!   commands (`Event::Ready` on the link), at 5 Hz in the safe state after a fault or
+//!   `Action::Disarm`. A panic turns the servo outputs off through OE and blinks S.O.S.
 //!
-//! See README.md for wiring, the command set and flashing.
+//! See README.md for wiring, the link and flashing.
 #![no_std]
 #![no_main]
 
@@ -23,7 +23,7 @@ mod serial;
 mod app {
     use crate::board::{self, ControlTimer, I2c, Usb, UsbStorage};
     use crate::config;
-    use crate::serial::{LineWriter, RX_CAPACITY, RxQueue, TxQueue};
+    use crate::serial::{FrameWriter, RxQueue, TxQueue};
     use quadwalk_robot::{Pca9685Bus, Phase, Robot};
     use teensy4_bsp::{self as bsp, hal::gpio::Output};
     use usb_device::device::UsbDeviceState;
@@ -35,7 +35,7 @@ mod app {
     struct Shared {
         /// Bytes from the host.
         rx: RxQueue,
-        /// Lines for the host.
+        /// Frames for the host.
         tx: TxQueue,
     }
 
@@ -88,21 +88,14 @@ mod app {
             return;
         }
         let now = timer.now();
-        let mut bytes = [0u8; RX_CAPACITY];
-        let count = cx.shared.rx.lock(|rx| {
-            let mut n = 0;
-            for slot in bytes.iter_mut() {
-                match rx.pop_front() {
-                    Some(b) => *slot = b,
-                    None => break,
-                }
-                n += 1;
-            }
-            n
-        });
-        cx.shared.tx.lock(|tx| {
-            let mut out = LineWriter::new(tx);
-            robot.receive(now, bytes.get(..count).unwrap_or(&[]), &mut out);
+        // Both queues are shared with the USB task only, which runs at a lower priority: the
+        // locks cost nothing here, and the received bytes are fed in place.
+        (&mut cx.shared.rx, &mut cx.shared.tx).lock(|rx, tx| {
+            let mut out = FrameWriter::new(tx);
+            let (first, second) = rx.as_slices();
+            robot.receive(now, first, &mut out);
+            robot.receive(now, second, &mut out);
+            rx.clear();
             robot.step(now, &mut out);
         });
         heartbeat(led, robot.phase(), robot.steps());
@@ -123,7 +116,7 @@ mod app {
     }
 
     /// USB: poll the device, move received bytes to `rx` (only as many as fit: the host is
-    /// held off, nothing is lost) and queued lines from `tx` to the host.
+    /// held off, nothing is lost) and queued frames from `tx` to the host.
     #[task(binds = USB_OTG1, priority = 1, local = [usb], shared = [rx, tx])]
     fn usb(mut cx: usb::Context) {
         let usb = cx.local.usb;

@@ -179,7 +179,9 @@ impl App {
     fn init(&mut self, event_loop: &ActiveEventLoop) -> Result<(), String> {
         let title = match &self.source {
             Source::Live { .. } => "quadwalk-viewer".to_owned(),
-            Source::Robot { session, .. } => format!("quadwalk-viewer: robot on {}", session.port()),
+            Source::Robot { session, .. } => {
+                format!("quadwalk-viewer: robot on {}", session.port())
+            }
             Source::Replay { name, .. } => format!("quadwalk-viewer: replay {name}"),
         };
         let [w, h] = self.options.size;
@@ -258,17 +260,19 @@ impl App {
             return;
         };
         match &mut self.source {
-            Source::Live { controls, log, .. } | Source::Robot { controls, log, .. } => match controls.key(key, pressed) {
-                Some(Action::Quit) => event_loop.exit(),
-                Some(Action::ToggleHud) => self.hud_visible = !self.hud_visible,
-                Some(Action::ToggleLog) => {
-                    if let Err(e) = log.toggle() {
-                        self.error = Some(e);
-                        event_loop.exit();
+            Source::Live { controls, log, .. } | Source::Robot { controls, log, .. } => {
+                match controls.key(key, pressed) {
+                    Some(Action::Quit) => event_loop.exit(),
+                    Some(Action::ToggleHud) => self.hud_visible = !self.hud_visible,
+                    Some(Action::ToggleLog) => {
+                        if let Err(e) = log.toggle() {
+                            self.error = Some(e);
+                            event_loop.exit();
+                        }
                     }
+                    None => {}
                 }
-                None => {}
-            },
+            }
             Source::Replay { player, .. } => {
                 if !pressed {
                     return;
@@ -437,8 +441,7 @@ impl App {
             Source::Robot { session, log, .. } => (
                 session.telemetry().map_or(0.0, |t| t.time_us as f64 / 1e6),
                 session.telemetry().map_or(0, |t| {
-                    u32::try_from(t.step.saturating_mul(1_000_000) / t.time_us.max(1))
-                        .unwrap_or(0)
+                    u32::try_from(t.step.saturating_mul(1_000_000) / t.time_us.max(1)).unwrap_or(0)
                 }),
                 format!("robot {}", session.port()),
                 log.status().to_owned(),
@@ -593,7 +596,9 @@ fn serve_calibration(
                 Ok(_) => format!("saved {}", path.display()),
                 Err(e) => e,
             },
-            None => "start the viewer with --robot DIR to save into DIR/calibration.toml".to_owned(),
+            None => {
+                "start the viewer with --robot DIR to save into DIR/calibration.toml".to_owned()
+            }
         };
     }
     if std::mem::take(&mut calibration.leave_requested) {

@@ -163,7 +163,9 @@ pub fn check(args: &Args) -> Result<(), Failure> {
         return Err(usage(format!("--exit-after must be positive, not {s}")));
     }
     if args.serial.as_deref() == Some("") {
-        return Err(usage("--serial needs a port: a device path or tcp:HOST:PORT"));
+        return Err(usage(
+            "--serial needs a port: a device path or tcp:HOST:PORT",
+        ));
     }
     if args.serial.is_some() && args.screenshot.is_some() {
         return Err(usage("--screenshot cannot be used with --serial"));

@@ -232,7 +232,10 @@ fn calibration_panel(ui: &mut egui::Ui, panel: &mut RobotPanel<'_>) {
             for leg in LegId::ALL {
                 for joint in Joint::ALL {
                     let selected = (c.leg, c.joint) == (leg, joint);
-                    if ui.selectable_label(selected, leg.joint_name(joint)).clicked() {
+                    if ui
+                        .selectable_label(selected, leg.joint_name(joint))
+                        .clicked()
+                    {
                         c.leg = leg;
                         c.joint = joint;
                     }

@@ -160,7 +160,9 @@ impl RobotLink {
                 Ok(e) => events.push(e),
                 Err(TryRecvError::Empty) => break,
                 Err(TryRecvError::Disconnected) => {
-                    events.push(LinkEvent::Disconnected("the link thread stopped".to_owned()));
+                    events.push(LinkEvent::Disconnected(
+                        "the link thread stopped".to_owned(),
+                    ));
                     break;
                 }
             }
@@ -230,14 +232,17 @@ fn pump(
     stop: &AtomicBool,
 ) -> String {
     let mut decoder = Decoder::<Report>::new();
-    let mut frame = [0u8; MAX_FRAME];
+    // Every frame goes out after a delimiter of its own: whatever noise the robot heard before
+    // (a half frame from an unplug, line garbage) ends there instead of spoiling this frame.
+    let mut frame = [0u8; MAX_FRAME + 1];
     let mut buf = [0u8; 4096];
     while !stop.load(Ordering::Relaxed) {
         loop {
             match to_send.try_recv() {
-                Ok(message) => match encode(&message, &mut frame) {
+                Ok(message) => match encode(&message, &mut frame[1..]) {
                     Ok(bytes) => {
-                        if let Err(e) = conn.write_all(bytes).and_then(|()| conn.flush()) {
+                        let len = bytes.len() + 1;
+                        if let Err(e) = conn.write_all(&frame[..len]).and_then(|()| conn.flush()) {
                             return format!("write failed: {e}");
                         }
                     }
@@ -322,8 +327,7 @@ impl Health {
                 self.last_step = Some(t.step);
             }
             LinkEvent::Report(Report::Pong {
-                host_time_us: sent,
-                ..
+                host_time_us: sent, ..
             }) => {
                 self.latency_ms = Some(host_time_us.saturating_sub(*sent) as f32 / 1_000.0);
             }
@@ -395,7 +399,11 @@ mod tests {
         assert!(h.summary().starts_with("disconnected"));
         h.note(&LinkEvent::Connected, t0, 0);
         for step in 1..=50 {
-            h.note(&telemetry(step, 0), t0 + Duration::from_millis(step * 10), 0);
+            h.note(
+                &telemetry(step, 0),
+                t0 + Duration::from_millis(step * 10),
+                0,
+            );
         }
         h.note(&telemetry(53, 2), t0 + Duration::from_millis(530), 0);
         assert_eq!(h.telemetry_hz, 51.0);

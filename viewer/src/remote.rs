@@ -99,7 +99,12 @@ impl RobotSession {
     /// Sends `command` when it changed or [`KEEPALIVE`] passed, pings every
     /// [`PING_INTERVAL`], and handles what came in; `on_telemetry` sees every telemetry frame
     /// with the command the robot ran it on.
-    pub fn update(&mut self, now: Instant, command: &Command, on_telemetry: impl FnMut(&Telemetry, &Command)) {
+    pub fn update(
+        &mut self,
+        now: Instant,
+        command: &Command,
+        on_telemetry: impl FnMut(&Telemetry, &Command),
+    ) {
         let due = self
             .sent
             .is_none_or(|(c, t)| c != *command || now.duration_since(t) >= KEEPALIVE);
@@ -112,7 +117,11 @@ impl RobotSession {
             self.remember(seq, *command);
             self.sent = Some((*command, now));
         }
-        if self.health.connected && self.last_ping.is_none_or(|t| now.duration_since(t) >= PING_INTERVAL) {
+        if self.health.connected
+            && self
+                .last_ping
+                .is_none_or(|t| now.duration_since(t) >= PING_INTERVAL)
+        {
             self.link.ping();
             self.last_ping = Some(now);
         }
@@ -236,7 +245,10 @@ impl RobotSession {
                 _ => {}
             }
         }
-        if self.last_ping.is_none_or(|t| now.duration_since(t) >= PING_INTERVAL / 5) {
+        if self
+            .last_ping
+            .is_none_or(|t| now.duration_since(t) >= PING_INTERVAL / 5)
+        {
             self.link.ping();
             self.last_ping = Some(now);
         }
@@ -326,7 +338,9 @@ pub fn run_script(
         let Some(event) = session.link.wait(Duration::from_millis(50)) else {
             continue;
         };
-        session.health.note(&event, Instant::now(), session.link.host_time_us());
+        session
+            .health
+            .note(&event, Instant::now(), session.link.host_time_us());
         match event {
             LinkEvent::Report(Report::Telemetry(t)) => {
                 session.telemetry = Some(t);
@@ -380,7 +394,12 @@ pub fn run_script(
                 failure = Some(format!("the robot refused a script command: {reason}"));
             }
             LinkEvent::Report(Report::Event { step, event })
-                if matches!(event, quadwalk_link::Event::Fault(_) | quadwalk_link::Event::Disarmed | quadwalk_link::Event::Watchdog) =>
+                if matches!(
+                    event,
+                    quadwalk_link::Event::Fault(_)
+                        | quadwalk_link::Event::Disarmed
+                        | quadwalk_link::Event::Watchdog
+                ) =>
             {
                 failure = Some(format!("the robot reported at step {step}: {event}"));
             }
@@ -524,9 +543,12 @@ impl Calibration {
         LegId::ALL
             .iter()
             .flat_map(|&leg| {
-                Joint::ALL
-                    .iter()
-                    .map(move |&joint| (leg.joint_name(joint), self.found[leg.index()][joint.index()]))
+                Joint::ALL.iter().map(move |&joint| {
+                    (
+                        leg.joint_name(joint),
+                        self.found[leg.index()][joint.index()],
+                    )
+                })
             })
             .filter(|(_, e)| !e.is_empty())
             .collect()

@@ -83,9 +83,13 @@ mod tests {
             min: Some(60.0),
             ..ServoEdit::default()
         };
-        let text =
-            edit_calibration(DEFAULT_URDF, DEFAULT_CALIBRATION, "c.toml", &[("lf_coax", edit)])
-                .unwrap();
+        let text = edit_calibration(
+            DEFAULT_URDF,
+            DEFAULT_CALIBRATION,
+            "c.toml",
+            &[("lf_coax", edit)],
+        )
+        .unwrap();
         let robot = Robot::from_strs(DEFAULT_URDF, "u", &text, "c").unwrap();
         let servo = robot.config.servos[0][0];
         assert_eq!(servo.zero_deg, 131.0);
@@ -103,7 +107,10 @@ mod tests {
             .collect();
         assert_eq!(
             changed,
-            vec![("zero = 135.0", "zero = 131.0"), ("min = 50.0", "min = 60.0")]
+            vec![
+                ("zero = 135.0", "zero = 131.0"),
+                ("min = 50.0", "min = 60.0")
+            ]
         );
         assert!(ServoEdit::default().is_empty() && !edit.is_empty());
     }
@@ -115,22 +122,37 @@ mod tests {
             zero: Some(200.0),
             ..ServoEdit::default()
         };
-        let e = edit_calibration(DEFAULT_URDF, DEFAULT_CALIBRATION, "my.toml", &[("lf_coax", edit)])
-            .unwrap_err()
-            .to_string();
+        let e = edit_calibration(
+            DEFAULT_URDF,
+            DEFAULT_CALIBRATION,
+            "my.toml",
+            &[("lf_coax", edit)],
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.starts_with("my.toml:"), "{e}");
         assert!(e.contains("lf_coax"), "{e}");
-        let e = edit_calibration(DEFAULT_URDF, DEFAULT_CALIBRATION, "my.toml", &[("xx_coax", edit)])
-            .unwrap_err()
-            .to_string();
+        let e = edit_calibration(
+            DEFAULT_URDF,
+            DEFAULT_CALIBRATION,
+            "my.toml",
+            &[("xx_coax", edit)],
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("no [servo.xx_coax]"), "{e}");
         let nan = ServoEdit {
             home: Some(f32::NAN),
             ..ServoEdit::default()
         };
         assert!(
-            edit_calibration(DEFAULT_URDF, DEFAULT_CALIBRATION, "my.toml", &[("lf_coax", nan)])
-                .is_err()
+            edit_calibration(
+                DEFAULT_URDF,
+                DEFAULT_CALIBRATION,
+                "my.toml",
+                &[("lf_coax", nan)]
+            )
+            .is_err()
         );
     }
 }

@@ -1,38 +1,80 @@
 //! # quadwalk-robot — the robot application
 //!
 //! The application the Teensy firmware runs, on any [`ServoBus`]: the real PCA9685 over
-//! embedded-hal I2C ([`Pca9685Bus`]), or a mock on the host. `no_std`, allocation-free and
-//! panic-free; it never reads a clock: the caller passes the time ([`Instant`]) to every call.
+//! embedded-hal I2C ([`Pca9685Bus`]), or a mock on the host (and the virtual robot,
+//! `quadwalk-virtual`). `no_std`, allocation-free and panic-free; it never reads a clock: the
+//! caller passes the time ([`Instant`]) to every call.
 //!
 //! ## Boot (seed §1.1)
 //! [`Robot::new`] starts [`Phase::Detached`] with the outputs off. Then, one [`Robot::step`] at a
 //! time:
 //! 1. **attach** — [`ServoBus::attach`] configures the board (PCA9685: MODE1 sleep → PRE_SCALE
 //!    from [`quadwalk_core::Pca9685::prescale`] → wake with auto-increment → MODE2 totem-pole);
+//!    [`Event::Attached`];
 //! 2. **home** — at least 500 µs later the home pulses ([`quadwalk_core::Body::at_home`]) are
 //!    written, then [`ServoBus::enable_outputs`] (PCA9685: MODE1 restart, OE low); the servos
-//!    hold home for [`Settings::home_hold_ms`];
+//!    hold home for [`Settings::home_hold_ms`]; [`Event::Home`];
 //! 3. **walking position** — the body's timed move from home to the walking position;
 //! 4. **ready** — commands are accepted ([`Event::Ready`]).
 //!
 //! ## The control step
-//! [`Robot::step`], called at [`Settings::control_rate_hz`] (default 100 Hz), runs one
-//! [`quadwalk_core::Body::tick`] with `dt = 1 / rate` on the held [`quadwalk_core::Command`] and
-//! writes all twelve pulses in one [`ServoBus::write_pulses`] (one auto-increment I2C burst on
-//! the PCA9685; see [`pca9685`]). The fixed `dt` keeps the robot bit-for-bit equal to the viewer
-//! at the same rate; late steps are counted ([`Robot::overruns`]), not stretched.
+//! [`Robot::step`], called at [`Settings::control_rate_hz`] (default 100 Hz), applies the
+//! scheduled commands due at this step, runs one [`quadwalk_core::Body::tick`] with
+//! `dt = 1 / rate` on the held [`quadwalk_core::Command`] and writes all twelve pulses in one
+//! [`ServoBus::write_pulses`] (one auto-increment I2C burst on the PCA9685; see [`pca9685`]).
+//! The fixed `dt` keeps the robot bit-for-bit equal to a host simulation at the same rate; late
+//! steps are counted ([`Robot::overruns`]), not stretched. Steps are numbered from 1.
 //!
-//! ## Commands and the watchdog
-//! [`Robot::receive`] takes the serial port's bytes and answers each line; the text protocol is
-//! in [`protocol`]. A command changes the held command only once it parsed and passed
-//! [`quadwalk_core::Command::validate`]; a rejected one changes nothing. While walking, when no
-//! valid command arrived for [`Settings::watchdog_ms`] (default 250 ms) the robot stops and
-//! stands ([`quadwalk_core::Mode::Stand`]) and reports [`Event::Watchdog`].
+//! ## The link
+//! Host and robot speak [`quadwalk_link`]: [`Robot::receive`] feeds the serial port's bytes, in
+//! pieces of any size, to a [`quadwalk_link::Decoder`]; everything the robot says goes out as
+//! frames through [`Transmit`] (all or nothing; refused frames are counted,
+//! [`Robot::dropped_frames`]). Each decoded [`quadwalk_link::HostMessage`] is answered with its
+//! `seq`:
+//!
+//! | request | answer |
+//! | --- | --- |
+//! | `Ping { host_time_us }` | `Pong { host_time_us, robot_time_us }` (the robot's `now`) |
+//! | `Command { command, at_step: None }` | `Ack { step }`: the next control step runs it |
+//! | `Command { command, at_step: Some(n) }` | `Ack { step: max(n, next step) }`; held (at most [`quadwalk_link::SCHEDULE_LEN`]) and applied just before step `n` |
+//! | `Action(Disarm)` | `Ack`; outputs off now, [`Event::Disarmed`] |
+//! | `Action(Arm)` | `Ack`; from a fault, disarmed or calibration: the boot again |
+//! | `Telemetry { every }` | `Ack`; telemetry every `every` steps (0: none) |
+//! | `ServoMove { leg, joint, servo_deg }` | `Ack`; calibration (below) |
+//!
+//! A refused request is answered `Rejected { reason }` and changes nothing: commands and servo
+//! moves wait for [`Phase::Ready`] ([`Rejection::NotReady`]); a command must pass
+//! [`quadwalk_core::Command::validate`] ([`Rejection::Command`]); a full schedule is
+//! [`Rejection::ScheduleFull`]; `Arm` outside a safe state or calibration is
+//! [`Rejection::NotSafe`]. Of commands for the same step the last to arrive wins.
+//!
+//! Unasked, the robot sends [`quadwalk_link::Report::Event`]s and, every
+//! [`Settings::telemetry_every`] steps (default: every step), a [`quadwalk_link::Telemetry`]
+//! with the step, the time, the phase, the mode, the count of rejected frames and overruns and
+//! the step's whole [`quadwalk_core::TickOutput`]. Before the first tick (detached, attached)
+//! the telemetry shows the home pose the boot will send first, with `tick` 0.
+//!
+//! ## The watchdog
+//! Every frame that decodes feeds the watchdog, whatever its answer; frames that do not decode
+//! are counted ([`Robot::rejected_frames`], reported in the telemetry) and feed nothing. While
+//! the held command walks, [`Settings::watchdog_ms`] (default 250 ms) without a valid frame
+//! stop the robot: it stands ([`quadwalk_core::Mode::Stand`], no motion inputs), the
+//! scheduled commands are dropped, and it reports [`Event::Watchdog`].
+//!
+//! ## Calibration
+//! `ServoMove` is accepted when the robot is ready and its body stands (state `Standing` or
+//! `Home`), or already calibrating, for servo degrees that are finite and within
+//! `0..=range_deg` of that servo ([`Rejection::ServoRange`] else). The robot enters
+//! [`Phase::Calibrating`] ([`Event::Calibrating`], once): the body stops ticking and every step
+//! writes the held pulses — every servo where it was, each moved one at
+//! [`quadwalk_core::ServoCalibration::ticks`] of its degrees (calibrated limits and offset do not
+//! apply: they are what is being found). The telemetry's joints are the held ones. `Arm` turns
+//! the outputs off and runs the boot again.
 //!
 //! ## Safe state
 //! Any bus error enters [`Phase::Fault`]: [`ServoBus::disable_outputs`] (PCA9685: OE high, all
-//! channels full off, MODE1 sleep), [`Event::Fault`]; the robot stays there until the `r`
-//! command re-runs the boot. The firmware's panic handler drives the OE pin high itself.
+//! channels full off, MODE1 sleep), [`Event::Fault`]; the robot stays there until `Arm`
+//! re-runs the boot. The firmware's panic handler drives the OE pin high itself.
 //!
 //! ## Units
 //! Time in microseconds ([`Instant`]) and milliseconds (settings); pulses in PCA9685 ticks
@@ -43,12 +85,12 @@
 
 mod bus;
 pub mod pca9685;
-pub mod protocol;
 mod robot;
 mod time;
 
 pub use bus::{OSCILLATOR_START_US, ServoBus};
 pub use pca9685::{DEFAULT_ADDRESS, NoOutputEnable, Pca9685Bus, Pca9685Error};
-pub use protocol::{LineBuffer, ParseError, Request};
-pub use robot::{Event, Fault, Phase, Rejection, Robot, RobotError, Settings, SettingsError};
+/// The link's types the robot's API uses.
+pub use quadwalk_link::{Event, Fault, Phase, Rejection};
+pub use robot::{Robot, RobotError, Settings, SettingsError, Transmit};
 pub use time::Instant;

@@ -1,12 +1,23 @@
-//! The robot application: boot sequence, command handling, watchdog and the control step.
+//! The robot application: boot sequence, the link's requests, the watchdog and the control step.
 
 use crate::bus::{OSCILLATOR_START_US, ServoBus};
-use crate::protocol::{self, Line, LineBuffer, ParseError, Request};
 use crate::time::Instant;
-use core::fmt::Write;
 use quadwalk_core::{
-    Body, BodyState, Command, CommandError, ConfigError, JointCommand, Mode, RobotConfig,
+    Body, BodyState, Command, ConfigError, JointCommand, Mode, RobotConfig, TickOutput,
 };
+use quadwalk_link::{
+    Action, Decoder, Event, Fault, HostMessage, MAX_FRAME, Phase, Rejection, Report, Request,
+    SCHEDULE_LEN, Telemetry, encode,
+};
+
+/// Where the robot's frames go: the serial port's transmit queue on the robot, a recorder on
+/// the host.
+pub trait Transmit {
+    /// Queues one whole frame (delimiter included). All or nothing: when the frame does not fit
+    /// it is dropped whole and `false` returned (the robot counts it,
+    /// [`Robot::dropped_frames`]); never half a frame on the wire.
+    fn send(&mut self, frame: &[u8]) -> bool;
+}
 
 /// The robot application's own settings (the robot's geometry and servos are its
 /// [`RobotConfig`]).
@@ -15,31 +26,38 @@ pub struct Settings {
     /// Control steps per second; each step advances the body by `1 / control_rate_hz` seconds.
     /// 20..=1000 (the core accepts time steps up to 50 ms).
     pub control_rate_hz: u32,
-    /// Stop walking and stand when no valid command arrived for this long, milliseconds.
+    /// Stop walking and stand when no valid frame arrived for this long, milliseconds.
     pub watchdog_ms: u32,
     /// How long the servos hold the home pulses at boot before the timed move to the walking
     /// position (they have no position feedback: this is the time to get there), milliseconds.
     pub home_hold_ms: u32,
-    /// Control steps between telemetry lines at boot; 0: none (the `t` command changes it).
-    pub telemetry_every: u32,
+    /// Control steps between [`Report::Telemetry`] frames at power-up; 0: none
+    /// ([`Request::Telemetry`] changes it).
+    pub telemetry_every: u16,
 }
 
 impl Settings {
-    /// 100 Hz control, 250 ms watchdog, 1 s at home, telemetry at 10 Hz.
+    /// 100 Hz control, 250 ms watchdog, 1 s at home, telemetry every control step (the host
+    /// logs every joint command).
     pub const DEFAULT: Settings = Settings {
         control_rate_hz: 100,
         watchdog_ms: 250,
         home_hold_ms: 1_000,
-        telemetry_every: 10,
+        telemetry_every: 1,
     };
 
-    /// The control step's period, microseconds.
+    /// The control step's period, microseconds (rounded down).
     pub const fn period_us(&self) -> u64 {
         if self.control_rate_hz == 0 {
             0
         } else {
             1_000_000 / self.control_rate_hz as u64
         }
+    }
+
+    /// The body's time step, seconds: `1 / control_rate_hz`.
+    pub fn dt_s(&self) -> f32 {
+        1.0 / self.control_rate_hz as f32
     }
 
     /// Checks the settings.
@@ -69,6 +87,15 @@ pub enum SettingsError {
     Watchdog,
 }
 
+impl core::fmt::Display for SettingsError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            SettingsError::ControlRate => "control rate must be in 20..=1000 Hz",
+            SettingsError::Watchdog => "watchdog time must be positive",
+        })
+    }
+}
+
 /// Why [`Robot::new`] failed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum RobotError {
@@ -82,157 +109,78 @@ impl core::fmt::Display for RobotError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
             RobotError::Config(e) => write!(f, "robot config: {e}"),
-            RobotError::Settings(e) => write!(f, "settings: {e:?}"),
+            RobotError::Settings(e) => write!(f, "settings: {e}"),
         }
     }
 }
 
-/// Which bus operation failed.
+/// Where the robot is, with the times the boot waits on; [`Robot::phase`] is its wire form.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Fault {
-    /// [`ServoBus::attach`].
-    Attach,
-    /// [`ServoBus::write_pulses`].
-    Write,
-    /// [`ServoBus::enable_outputs`].
-    Enable,
-}
-
-impl Fault {
-    /// The fault's name on the wire.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Fault::Attach => "attach",
-            Fault::Write => "write",
-            Fault::Enable => "enable",
-        }
-    }
-}
-
-/// Where the robot is in its life (the seed's boot, §1.1: attach → home → walking position →
-/// commands).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Phase {
-    /// Outputs off; the next step attaches the servos.
+enum State {
     Detached,
-    /// The board is configured and its oscillator started at `since`; outputs still off.
+    /// The board was attached (its oscillator started) at `since`.
     Attached {
-        /// When the board was attached.
         since: Instant,
     },
-    /// Outputs on at the home pulses since `since`, for [`Settings::home_hold_ms`].
+    /// The outputs went on at `since`.
     Homing {
-        /// When the outputs were enabled.
         since: Instant,
     },
-    /// The timed move from home to the walking position.
     ToWalkingPosition,
-    /// In the walking position, accepting commands.
     Ready,
-    /// Safe state after a bus fault, until `r`.
+    Calibrating,
     Fault(Fault),
-    /// Safe state on request (`x`), until `r`.
     Disarmed,
 }
 
-impl Phase {
-    /// The phase's name on the wire.
-    pub const fn name(self) -> &'static str {
+impl State {
+    const fn phase(self) -> Phase {
         match self {
-            Phase::Detached => "detached",
-            Phase::Attached { .. } => "attached",
-            Phase::Homing { .. } => "homing",
-            Phase::ToWalkingPosition => "to-walking-position",
-            Phase::Ready => "ready",
-            Phase::Fault(_) => "fault",
-            Phase::Disarmed => "disarmed",
-        }
-    }
-
-    /// True in the safe state (outputs disabled).
-    pub const fn is_safe(self) -> bool {
-        matches!(
-            self,
-            Phase::Detached | Phase::Attached { .. } | Phase::Fault(_) | Phase::Disarmed
-        )
-    }
-}
-
-/// Something the robot reports unasked, as an `e <event>` line.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Event {
-    /// The board is configured (outputs still off).
-    Attached,
-    /// Outputs on, servos driven to their home degrees.
-    Home,
-    /// The walking position is reached: commands are accepted from now on.
-    Ready,
-    /// No command for [`Settings::watchdog_ms`]: walking stopped, the robot stands.
-    Watchdog,
-    /// A bus operation failed: outputs disabled.
-    Fault(Fault),
-    /// Disarmed on request: outputs disabled.
-    Disarmed,
-}
-
-impl core::fmt::Display for Event {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            Event::Attached => f.write_str("attached"),
-            Event::Home => f.write_str("home"),
-            Event::Ready => f.write_str("ready"),
-            Event::Watchdog => f.write_str("watchdog"),
-            Event::Fault(fault) => write!(f, "fault {}", fault.name()),
-            Event::Disarmed => f.write_str("disarmed"),
+            State::Detached => Phase::Detached,
+            State::Attached { .. } => Phase::Attached,
+            State::Homing { .. } => Phase::Homing,
+            State::ToWalkingPosition => Phase::ToWalkingPosition,
+            State::Ready => Phase::Ready,
+            State::Calibrating => Phase::Calibrating,
+            State::Fault(fault) => Phase::Fault(fault),
+            State::Disarmed => Phase::Disarmed,
         }
     }
 }
 
-/// Why a valid line was refused.
+/// A command waiting for its control step.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Rejection {
-    /// The line did not parse.
-    Parse(ParseError),
-    /// The command is out of the robot's limits.
-    Command(CommandError),
-    /// Motion commands wait until the robot is [`Phase::Ready`].
-    NotReady,
-    /// `r` only re-arms from a safe state after a fault or `x`.
-    NotSafe,
-}
-
-impl core::fmt::Display for Rejection {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            Rejection::Parse(e) => e.fmt(f),
-            Rejection::Command(e) => e.fmt(f),
-            Rejection::NotReady => f.write_str("not ready"),
-            Rejection::NotSafe => f.write_str("not in a fault or disarmed"),
-        }
-    }
+struct Scheduled {
+    step: u64,
+    /// Arrival order, so commands for one step apply in the order they came.
+    order: u32,
+    command: Command,
 }
 
 /// The robot application on a servo bus `B`: call [`Robot::receive`] with the bytes from the
 /// serial port and [`Robot::step`] at the control rate, both with the current time.
 ///
-/// Everything it has to say (replies, events, telemetry) it writes as text lines to the
-/// `out` writer each call is given; write errors (a full buffer) drop the rest of a line.
+/// Everything it has to say (answers, events, telemetry) it sends as
+/// [`quadwalk_link`] frames to the [`Transmit`] each call is given.
 pub struct Robot<B: ServoBus> {
     bus: B,
     settings: Settings,
     body: Body,
-    phase: Phase,
+    state: State,
     command: Command,
-    last_command: Instant,
+    schedule: [Option<Scheduled>; SCHEDULE_LEN],
+    arrivals: u32,
+    decoder: Decoder<HostMessage>,
+    frame: [u8; MAX_FRAME],
+    last_frame: Instant,
     last_step: Option<Instant>,
-    line: LineBuffer,
-    telemetry_every: u32,
+    telemetry_every: u16,
     steps: u64,
     overruns: u32,
     faults: u32,
-    joints: [[JointCommand; 3]; 4],
-    state: BodyState,
-    margin_m: f32,
+    rejected_frames: u32,
+    dropped_frames: u32,
+    last_tick: TickOutput,
     last_error: Option<B::Error>,
 }
 
@@ -249,29 +197,38 @@ impl<B: ServoBus> Robot<B> {
     pub fn new(bus: B, config: RobotConfig, settings: Settings) -> Result<Self, RobotError> {
         settings.validate().map_err(RobotError::Settings)?;
         let body = Body::at_home(config).map_err(RobotError::Config)?;
+        // What telemetry shows before the first step ticked the body: the home pose it will
+        // send first, with `tick` 0 (the body has not ticked).
+        let mut last_tick = body
+            .clone()
+            .tick(settings.dt_s(), &boot_command(Mode::Home));
+        last_tick.tick = 0;
         Ok(Robot {
             bus,
             settings,
-            state: body.state(),
             body,
-            phase: Phase::Detached,
+            state: State::Detached,
             command: boot_command(Mode::Home),
-            last_command: Instant::ZERO,
+            schedule: [None; SCHEDULE_LEN],
+            arrivals: 0,
+            decoder: Decoder::new(),
+            frame: [0; MAX_FRAME],
+            last_frame: Instant::ZERO,
             last_step: None,
-            line: LineBuffer::new(),
             telemetry_every: settings.telemetry_every,
             steps: 0,
             overruns: 0,
             faults: 0,
-            joints: [[JointCommand::default(); 3]; 4],
-            margin_m: 0.0,
+            rejected_frames: 0,
+            dropped_frames: 0,
+            last_tick,
             last_error: None,
         })
     }
 
     /// The current phase.
     pub fn phase(&self) -> Phase {
-        self.phase
+        self.state.phase()
     }
 
     /// The command the body runs on.
@@ -299,9 +256,15 @@ impl<B: ServoBus> Robot<B> {
         &mut self.bus
     }
 
-    /// The last pulses sent, `[leg][joint]`.
+    /// The last pulses sent, `[leg][joint]` (in calibration, the held ones).
     pub fn joints(&self) -> &[[JointCommand; 3]; 4] {
-        &self.joints
+        &self.last_tick.joints
+    }
+
+    /// The last control step's output, as the telemetry reports it: the body's last
+    /// [`TickOutput`], with the held joints in calibration.
+    pub fn last_tick(&self) -> &TickOutput {
+        &self.last_tick
     }
 
     /// The error of the last fault, if any.
@@ -314,132 +277,173 @@ impl<B: ServoBus> Robot<B> {
         self.overruns
     }
 
-    /// Control steps run so far.
+    /// Bus faults since power-up.
+    pub fn faults(&self) -> u32 {
+        self.faults
+    }
+
+    /// Frames received that did not decode (corrupt, truncated, foreign or malformed).
+    pub fn rejected_frames(&self) -> u32 {
+        self.rejected_frames
+    }
+
+    /// Frames to the host that [`Transmit::send`] refused (a full queue).
+    pub fn dropped_frames(&self) -> u32 {
+        self.dropped_frames
+    }
+
+    /// Control steps between telemetry frames (0: none).
+    pub fn telemetry_every(&self) -> u16 {
+        self.telemetry_every
+    }
+
+    /// Control steps run so far; the next [`Robot::step`] runs step `steps() + 1`.
     pub fn steps(&self) -> u64 {
         self.steps
     }
 
-    /// Feeds bytes from the serial port; every complete line is handled at `now` and answered
-    /// on `out`.
-    pub fn receive(&mut self, now: Instant, bytes: &[u8], out: &mut impl Write) {
+    /// Commands waiting for their control step.
+    pub fn scheduled(&self) -> usize {
+        self.schedule.iter().flatten().count()
+    }
+
+    /// Feeds bytes from the serial port, in pieces of any size; every frame they complete is
+    /// handled at `now` and answered on `out`. Frames that do not decode are counted
+    /// ([`Robot::rejected_frames`]) and change nothing, not even the watchdog.
+    pub fn receive(&mut self, now: Instant, bytes: &[u8], out: &mut impl Transmit) {
         for &byte in bytes {
-            let result = match self.line.push(byte) {
-                None => continue,
-                Some(Line::TooLong) => Err(Rejection::Parse(ParseError::TooLong)),
-                Some(Line::Complete(line)) => match protocol::parse(line) {
-                    Ok(Some(request)) => Ok(request),
-                    Ok(None) => continue,
-                    Err(e) => Err(Rejection::Parse(e)),
-                },
-            };
-            match result {
-                Ok(request) => self.handle(now, request, out),
-                Err(rejection) => {
-                    let _ = writeln!(out, "err {rejection}");
-                }
+            match self.decoder.push(byte) {
+                None => {}
+                Some(Ok(message)) => self.handle(now, message, out),
+                Some(Err(_)) => self.rejected_frames = self.rejected_frames.saturating_add(1),
             }
         }
     }
 
-    /// Handles one request at `now` and writes its reply to `out`.
-    pub fn handle(&mut self, now: Instant, request: Request, out: &mut impl Write) {
-        match self.apply(now, request) {
-            Ok(()) => {
-                let _ = match request {
-                    Request::Ping => writeln!(out, "ok pong"),
-                    Request::Status => self.write_status(out),
-                    _ => writeln!(out, "ok"),
-                };
-                self.last_command = now;
-            }
-            Err(rejection) => {
-                let _ = writeln!(out, "err {rejection}");
-            }
-        }
+    /// Handles one decoded message at `now` and answers it on `out`. It feeds the watchdog,
+    /// whatever the answer.
+    pub fn handle(&mut self, now: Instant, message: HostMessage, out: &mut impl Transmit) {
+        self.last_frame = now;
+        let seq = message.seq;
+        let next = self.steps.wrapping_add(1);
+        let answer = match message.request {
+            Request::Ping { host_time_us } => Report::Pong {
+                seq,
+                host_time_us,
+                robot_time_us: now.micros(),
+            },
+            request => match self.apply(request, next, out) {
+                Ok(step) => Report::Ack { seq, step },
+                Err(reason) => Report::Rejected { seq, reason },
+            },
+        };
+        self.send(&answer, out);
     }
 
-    fn apply(&mut self, _now: Instant, request: Request) -> Result<(), Rejection> {
-        let mut next = self.command;
+    /// Carries out one request; the control step it takes effect at, or why not (and then
+    /// nothing changed).
+    fn apply(
+        &mut self,
+        request: Request,
+        next: u64,
+        out: &mut impl Transmit,
+    ) -> Result<u64, Rejection> {
         match request {
-            Request::Ping | Request::Status => return Ok(()),
+            Request::Ping { .. } => Ok(next),
             Request::Telemetry { every } => {
                 self.telemetry_every = every;
-                return Ok(());
+                Ok(next)
             }
-            Request::Disarm => {
-                self.enter_safe_state(Phase::Disarmed);
-                return Ok(());
+            Request::Action(Action::Disarm) => {
+                self.enter_safe_state(State::Disarmed);
+                self.send_event(next, Event::Disarmed, out);
+                Ok(next)
             }
-            Request::Arm => {
-                if !matches!(self.phase, Phase::Fault(_) | Phase::Disarmed) {
-                    return Err(Rejection::NotSafe);
+            Request::Action(Action::Arm) => {
+                match self.state {
+                    State::Fault(_) | State::Disarmed => {}
+                    // Outputs off first: the boot attaches, writes home, then enables.
+                    State::Calibrating => {
+                        let _ = self.bus.disable_outputs();
+                    }
+                    _ => return Err(Rejection::NotSafe),
                 }
                 let config = *self.body.config();
                 self.body = Body::at_home(config).map_err(|_| Rejection::NotSafe)?;
                 self.command = boot_command(Mode::Home);
-                self.phase = Phase::Detached;
-                return Ok(());
+                self.clear_schedule();
+                self.state = State::Detached;
+                Ok(next)
             }
-            Request::Walk {
-                forward,
-                left,
-                turn,
-                speed_mps,
-            } => {
-                next.mode = Mode::Walk;
-                next.steering.forward = forward;
-                next.steering.left = left;
-                next.steering.turn = turn;
-                if let Some(speed) = speed_mps {
-                    next.steering.speed_mps = speed;
+            Request::Command { command, at_step } => {
+                if self.state != State::Ready {
+                    return Err(Rejection::NotReady);
                 }
+                command
+                    .validate(self.body.config())
+                    .map_err(Rejection::Command)?;
+                let step = at_step.map_or(next, |s| s.max(next));
+                if step == next {
+                    // Commands scheduled for the next step came earlier: this one wins.
+                    for slot in &mut self.schedule {
+                        if slot.is_some_and(|s| s.step == next) {
+                            *slot = None;
+                        }
+                    }
+                    self.command = command;
+                } else {
+                    let slot = self
+                        .schedule
+                        .iter_mut()
+                        .find(|slot| slot.is_none())
+                        .ok_or(Rejection::ScheduleFull)?;
+                    *slot = Some(Scheduled {
+                        step,
+                        order: self.arrivals,
+                        command,
+                    });
+                    self.arrivals = self.arrivals.wrapping_add(1);
+                }
+                Ok(step)
             }
-            Request::Stand => {
-                next.mode = Mode::Stand;
-                next.steering.forward = 0.0;
-                next.steering.left = 0.0;
-                next.steering.turn = 0.0;
-            }
-            Request::Home => next.mode = Mode::Home,
-            Request::Gait(gait) => next.gait = gait,
-            Request::Posture {
-                height,
-                roll,
-                pitch,
-                yaw,
+            Request::ServoMove {
+                leg,
+                joint,
+                servo_deg,
             } => {
-                next.steering.height = height;
-                next.steering.roll = roll;
-                next.steering.pitch = pitch;
-                next.steering.yaw = yaw;
+                let standing = matches!(self.body.state(), BodyState::Standing | BodyState::Home);
+                let entering = match self.state {
+                    State::Calibrating => false,
+                    State::Ready if standing => true,
+                    _ => return Err(Rejection::NotReady),
+                };
+                let servo = self.body.config().servo(leg, joint);
+                if !(servo_deg.is_finite() && (0.0..=servo.range_deg).contains(&servo_deg)) {
+                    return Err(Rejection::ServoRange);
+                }
+                let held = servo_move(servo, servo_deg);
+                if let Some(slot) = self
+                    .last_tick
+                    .joints
+                    .get_mut(leg.index())
+                    .and_then(|leg| leg.get_mut(joint.index()))
+                {
+                    *slot = held;
+                }
+                if entering {
+                    self.clear_schedule();
+                    self.state = State::Calibrating;
+                    self.send_event(next, Event::Calibrating, out);
+                }
+                Ok(next)
             }
         }
-        if self.phase != Phase::Ready {
-            return Err(Rejection::NotReady);
-        }
-        next.validate(self.body.config())
-            .map_err(Rejection::Command)?;
-        self.command = next;
-        Ok(())
     }
 
-    fn write_status(&self, out: &mut impl Write) -> core::fmt::Result {
-        writeln!(
-            out,
-            "ok phase={} state={} mode={} gait={} tick={} faults={} overruns={}",
-            self.phase.name(),
-            self.state.name(),
-            mode_name(self.command.mode),
-            self.command.gait.name(),
-            self.steps,
-            self.faults,
-            self.overruns,
-        )
-    }
-
-    /// One control step at `now`: boot progress, the watchdog, one [`Body::tick`] and one burst
-    /// of pulses. Events and telemetry go to `out`; the event is also returned.
-    pub fn step(&mut self, now: Instant, out: &mut impl Write) -> Option<Event> {
+    /// One control step at `now`: scheduled commands due, boot progress, the watchdog, one
+    /// [`Body::tick`] and one burst of pulses. Events and telemetry go to `out`; the event is
+    /// also returned.
+    pub fn step(&mut self, now: Instant, out: &mut impl Transmit) -> Option<Event> {
         let period_us = self.settings.period_us();
         if let Some(last) = self.last_step
             && now.micros_since(last) > period_us + period_us / 2
@@ -448,29 +452,70 @@ impl<B: ServoBus> Robot<B> {
         }
         self.last_step = Some(now);
         self.steps = self.steps.wrapping_add(1);
+        if self.state == State::Ready {
+            self.apply_schedule(self.steps);
+        }
         let event = self.advance(now);
         if let Some(event) = event {
-            let _ = writeln!(out, "e {event}");
+            self.send_event(self.steps, event, out);
         }
         if self.telemetry_every > 0 && self.steps.is_multiple_of(u64::from(self.telemetry_every)) {
-            let _ = self.write_telemetry(out);
+            let telemetry = Report::Telemetry(self.telemetry(now));
+            self.send(&telemetry, out);
         }
         event
     }
 
+    /// The telemetry of the last step, at `now`.
+    pub fn telemetry(&self, now: Instant) -> Telemetry {
+        Telemetry {
+            step: self.steps,
+            time_us: now.micros(),
+            phase: self.phase(),
+            mode: self.command.mode,
+            rejected_frames: self.rejected_frames,
+            overruns: self.overruns,
+            tick: self.last_tick,
+        }
+    }
+
+    /// Applies the scheduled commands due at `step`, in step and then arrival order.
+    fn apply_schedule(&mut self, step: u64) {
+        loop {
+            let mut due: Option<(usize, Scheduled)> = None;
+            for (i, slot) in self.schedule.iter().enumerate() {
+                if let Some(s) = slot
+                    && s.step <= step
+                    && due.is_none_or(|(_, d)| (s.step, s.order) < (d.step, d.order))
+                {
+                    due = Some((i, *s));
+                }
+            }
+            let Some((i, s)) = due else { return };
+            if let Some(slot) = self.schedule.get_mut(i) {
+                *slot = None;
+            }
+            self.command = s.command;
+        }
+    }
+
+    fn clear_schedule(&mut self) {
+        self.schedule = [None; SCHEDULE_LEN];
+    }
+
     fn advance(&mut self, now: Instant) -> Option<Event> {
-        match self.phase {
-            Phase::Detached => {
+        match self.state {
+            State::Detached => {
                 let prescale = self.body.config().pca9685.prescale();
                 match self.bus.attach(prescale) {
                     Ok(()) => {
-                        self.phase = Phase::Attached { since: now };
+                        self.state = State::Attached { since: now };
                         Some(Event::Attached)
                     }
                     Err(e) => Some(self.fault(Fault::Attach, e)),
                 }
             }
-            Phase::Attached { since } => {
+            State::Attached { since } => {
                 if now.micros_since(since) < OSCILLATOR_START_US {
                     return None;
                 }
@@ -480,34 +525,34 @@ impl<B: ServoBus> Robot<B> {
                 }
                 match self.bus.enable_outputs() {
                     Ok(()) => {
-                        self.phase = Phase::Homing { since: now };
+                        self.state = State::Homing { since: now };
                         Some(Event::Home)
                     }
                     Err(e) => Some(self.fault(Fault::Enable, e)),
                 }
             }
-            Phase::Homing { since } => {
+            State::Homing { since } => {
                 let hold_us = u64::from(self.settings.home_hold_ms) * 1_000;
                 if now.micros_since(since) >= hold_us {
                     self.command = boot_command(Mode::Stand);
-                    self.phase = Phase::ToWalkingPosition;
+                    self.state = State::ToWalkingPosition;
                 }
                 self.tick_and_write().err()
             }
-            Phase::ToWalkingPosition => {
+            State::ToWalkingPosition => {
                 if let Err(fault) = self.tick_and_write() {
                     return Some(fault);
                 }
-                if self.state == BodyState::Standing {
-                    self.phase = Phase::Ready;
-                    self.last_command = now;
+                if self.last_tick.state == BodyState::Standing {
+                    self.state = State::Ready;
+                    self.last_frame = now;
                     return Some(Event::Ready);
                 }
                 None
             }
-            Phase::Ready => {
+            State::Ready => {
                 let mut event = None;
-                let silent_us = now.micros_since(self.last_command);
+                let silent_us = now.micros_since(self.last_frame);
                 if self.command.mode == Mode::Walk
                     && silent_us >= u64::from(self.settings.watchdog_ms) * 1_000
                 {
@@ -515,6 +560,12 @@ impl<B: ServoBus> Robot<B> {
                     self.command.steering.forward = 0.0;
                     self.command.steering.left = 0.0;
                     self.command.steering.turn = 0.0;
+                    // Stop now rather than slewing down first: the last steps then take at
+                    // most one gait cycle (the feet still move continuously; only the ground
+                    // speed drops at once, as a stop should).
+                    self.command.steering.slew_per_s = self.settings.control_rate_hz as f32;
+                    // The host that scheduled them is gone.
+                    self.clear_schedule();
                     event = Some(Event::Watchdog);
                 }
                 match self.tick_and_write() {
@@ -522,19 +573,22 @@ impl<B: ServoBus> Robot<B> {
                     Err(fault) => Some(fault),
                 }
             }
-            Phase::Fault(_) | Phase::Disarmed => None,
+            State::Calibrating => {
+                let held = self.last_tick.joints;
+                match self.bus.write_pulses(&held) {
+                    Ok(()) => None,
+                    Err(e) => Some(self.fault(Fault::Write, e)),
+                }
+            }
+            State::Fault(_) | State::Disarmed => None,
         }
     }
 
     /// Ticks the body on the held command and writes its pulses; on a bus error enters the
     /// safe state and returns the fault event.
     fn tick_and_write(&mut self) -> Result<(), Event> {
-        let dt = 1.0 / self.settings.control_rate_hz as f32;
-        let out = self.body.tick(dt, &self.command);
-        self.joints = out.joints;
-        self.state = out.state;
-        self.margin_m = out.stability_margin_m;
-        match self.bus.write_pulses(&out.joints) {
+        self.last_tick = self.body.tick(self.settings.dt_s(), &self.command);
+        match self.bus.write_pulses(&self.last_tick.joints) {
             Ok(()) => Ok(()),
             Err(e) => Err(self.fault(Fault::Write, e)),
         }
@@ -543,43 +597,43 @@ impl<B: ServoBus> Robot<B> {
     fn fault(&mut self, fault: Fault, error: B::Error) -> Event {
         self.faults = self.faults.saturating_add(1);
         self.last_error = Some(error);
-        self.enter_safe_state(Phase::Fault(fault));
+        self.enter_safe_state(State::Fault(fault));
         Event::Fault(fault)
     }
 
-    /// Disables the outputs (best effort: a second failure changes nothing) and enters `phase`.
-    fn enter_safe_state(&mut self, phase: Phase) {
+    /// Disables the outputs (best effort: a second failure changes nothing) and enters `state`.
+    fn enter_safe_state(&mut self, state: State) {
         let _ = self.bus.disable_outputs();
-        self.phase = phase;
+        self.clear_schedule();
+        self.state = state;
     }
 
-    /// Writes one telemetry line: `t <tick> <phase> <state> <gait> <margin_mm> <pulse × 12>`.
-    pub fn write_telemetry(&self, out: &mut impl Write) -> core::fmt::Result {
-        let margin_mm = if self.margin_m.is_finite() {
-            (self.margin_m * 1_000.0).clamp(-9_999.0, 9_999.0) as i32
-        } else {
-            0
+    fn send_event(&mut self, step: u64, event: Event, out: &mut impl Transmit) {
+        self.send(&Report::Event { step, event }, out);
+    }
+
+    /// Frames `report` and sends it; a refused or unencodable frame is counted.
+    fn send(&mut self, report: &Report, out: &mut impl Transmit) {
+        let sent = match encode(report, &mut self.frame) {
+            Ok(frame) => out.send(frame),
+            Err(_) => false,
         };
-        write!(
-            out,
-            "t {} {} {} {} {}",
-            self.steps,
-            self.phase.name(),
-            self.state.name(),
-            self.command.gait.name(),
-            margin_mm
-        )?;
-        for joint in self.joints.iter().flatten() {
-            write!(out, " {}", joint.pulse_ticks)?;
+        if !sent {
+            self.dropped_frames = self.dropped_frames.saturating_add(1);
         }
-        writeln!(out)
     }
 }
 
-fn mode_name(mode: Mode) -> &'static str {
-    match mode {
-        Mode::Walk => "walk",
-        Mode::Stand => "stand",
-        Mode::Home => "home",
+/// The command that puts `servo` at `servo_deg` on its own scale, calibrated limits and offset
+/// bypassed: the pulse is [`quadwalk_core::ServoCalibration::ticks`] of those degrees; the
+/// angle is the joint angle those degrees mean with the current calibration (offset taken
+/// off, as for any command).
+fn servo_move(servo: &quadwalk_core::ServoCalibration, servo_deg: f32) -> JointCommand {
+    JointCommand {
+        channel: servo.channel,
+        angle_rad: servo.angle_from_degrees(servo_deg - servo.offset_deg),
+        servo_deg,
+        pulse_ticks: servo.ticks(servo_deg),
+        clamp: quadwalk_core::Clamp::None,
     }
 }

@@ -19,6 +19,7 @@ pub const THUMB_TARGET: &str = "thumbv7em-none-eabihf";
 /// The `no_std` crates that must build for [`THUMB_TARGET`].
 pub const NO_STD_CRATES: &[&str] = &[
     "quadwalk-core",
+    "quadwalk-link",
     "quadwalk-robot",
     "quadwalk-config",
     "quadwalk-scenario",

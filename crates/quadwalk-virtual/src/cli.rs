@@ -1,0 +1,233 @@
+//! The command line of `quadwalk-virtual`. Every failure is one line on stderr: exit code 2 for
+//! bad flags and robot directories, 1 for a failure while running.
+
+use crate::{Error, Options, Transport, VirtualRobot};
+use clap::Parser;
+use quadwalk_robot::Settings;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// The virtual quadwalk robot: the robot application on a simulated servo bus, in real time,
+/// speaking quadwalk-link over a pseudo-terminal (default) or loopback TCP.
+#[derive(Parser, Debug, PartialEq)]
+#[command(name = "quadwalk-virtual", version, about, long_about = None)]
+pub struct Args {
+    /// Make a symlink at PATH to the pseudo-terminal (removed again on exit).
+    #[arg(long, value_name = "PATH", conflicts_with = "tcp")]
+    pub link: Option<PathBuf>,
+    /// Listen on this loopback TCP address instead (port 0: any free port), one client at a
+    /// time.
+    #[arg(long, value_name = "127.0.0.1:PORT")]
+    pub tcp: Option<SocketAddr>,
+    /// A robot directory (quadwalk.urdf + calibration.toml) instead of the default robot.
+    #[arg(long, value_name = "DIR")]
+    pub robot: Option<PathBuf>,
+    /// Control steps per second (20..=1000).
+    #[arg(long, value_name = "HZ", default_value_t = Settings::DEFAULT.control_rate_hz)]
+    pub rate: u32,
+}
+
+/// A failure and its exit code.
+#[derive(Debug, PartialEq, Eq)]
+pub enum Failure {
+    /// Bad flags or robot directory: exit code 2.
+    Usage(String),
+    /// A failure while running: exit code 1.
+    Runtime(String),
+}
+
+impl Failure {
+    /// The process exit code.
+    pub fn code(&self) -> i32 {
+        match self {
+            Failure::Usage(_) => 2,
+            Failure::Runtime(_) => 1,
+        }
+    }
+
+    /// The one-line message.
+    pub fn message(&self) -> &str {
+        match self {
+            Failure::Usage(m) | Failure::Runtime(m) => m,
+        }
+    }
+}
+
+/// Parses `argv`; `Ok(None)` when clap printed help or the version.
+pub fn parse(argv: impl IntoIterator<Item = std::ffi::OsString>) -> Result<Option<Args>, Failure> {
+    match Args::try_parse_from(argv) {
+        Ok(a) => Ok(Some(a)),
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                let _ = e.print();
+                return Ok(None);
+            }
+            // clap's message is several lines (the problem, usage, tips): keep its first
+            // paragraph, on one line.
+            let text = e.to_string();
+            let first: Vec<&str> = text
+                .lines()
+                .map(str::trim)
+                .skip_while(|l| l.is_empty())
+                .take_while(|l| !l.is_empty())
+                .collect();
+            let first = first.join(" ");
+            let first = first.trim_start_matches("error: ");
+            Err(Failure::Usage(format!("{first} (see --help)")))
+        }
+    }
+}
+
+/// The options the flags ask for: the robot loaded, the settings checked.
+pub fn options(args: &Args) -> Result<Options, Failure> {
+    let settings = Settings {
+        control_rate_hz: args.rate,
+        ..Settings::DEFAULT
+    };
+    if settings.validate().is_err() {
+        return Err(Failure::Usage(format!(
+            "--rate must be in 20..=1000 Hz, not {}",
+            args.rate
+        )));
+    }
+    if let Some(addr) = args.tcp
+        && !addr.ip().is_loopback()
+    {
+        return Err(Failure::Usage(format!(
+            "--tcp {addr}: not a loopback address (use 127.0.0.1:PORT)"
+        )));
+    }
+    let robot = match &args.robot {
+        None => quadwalk_model::Robot::default_robot(),
+        Some(dir) => {
+            if !dir.is_dir() {
+                return Err(Failure::Usage(format!(
+                    "--robot {}: no such robot directory",
+                    dir.display()
+                )));
+            }
+            quadwalk_model::Robot::load(dir).map_err(|e| Failure::Usage(e.to_string()))?
+        }
+    };
+    let transport = match args.tcp {
+        Some(addr) => Transport::Tcp(addr),
+        None => Transport::Pty {
+            link: args.link.clone(),
+        },
+    };
+    Ok(Options {
+        robot: robot.config,
+        settings,
+        transport,
+    })
+}
+
+/// Runs the virtual robot until `stop` is set (Ctrl-C) or it fails.
+pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), Failure> {
+    let options = options(args)?;
+    let robot = VirtualRobot::spawn(options).map_err(|e| match e {
+        Error::Link { .. } => Failure::Usage(format!("--link {e}")),
+        Error::Tcp { .. } | Error::NotLoopback(_) => Failure::Usage(format!("--tcp: {e}")),
+        e => Failure::Runtime(e.to_string()),
+    })?;
+    println!("virtual robot: {}", robot.endpoint());
+    while !stop.load(Ordering::Relaxed) && robot.is_running() {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    robot
+        .stop()
+        .map(|_| ())
+        .map_err(|e| Failure::Runtime(e.to_string()))
+}
+
+/// The program: parse, run until Ctrl-C, and the exit code.
+pub fn main() -> i32 {
+    let args = match parse(std::env::args_os()) {
+        Ok(Some(a)) => a,
+        Ok(None) => return 0,
+        Err(f) => {
+            eprintln!("quadwalk-virtual: {}", f.message());
+            return f.code();
+        }
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        if let Err(e) = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed)) {
+            eprintln!("quadwalk-virtual: cannot handle Ctrl-C: {e}");
+            return 1;
+        }
+    }
+    match run(&args, &stop) {
+        Ok(()) => 0,
+        Err(f) => {
+            eprintln!("quadwalk-virtual: {}", f.message());
+            f.code()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(list: &[&str]) -> Result<Option<Args>, Failure> {
+        parse(
+            std::iter::once("quadwalk-virtual")
+                .chain(list.iter().copied())
+                .map(Into::into),
+        )
+    }
+
+    #[test]
+    fn defaults_are_a_pty_at_100_hz_with_the_default_robot() {
+        let a = args(&[]).unwrap().unwrap();
+        let o = options(&a).unwrap();
+        assert_eq!(o.settings, Settings::DEFAULT);
+        assert_eq!(o.transport, Transport::Pty { link: None });
+        assert_eq!(o.robot, quadwalk_model::Robot::default_robot().config);
+    }
+
+    #[test]
+    fn flags_set_the_transport_and_the_rate() {
+        let a = args(&["--tcp", "127.0.0.1:0", "--rate", "250"])
+            .unwrap()
+            .unwrap();
+        let o = options(&a).unwrap();
+        assert_eq!(o.transport, Transport::Tcp("127.0.0.1:0".parse().unwrap()));
+        assert_eq!(o.settings.control_rate_hz, 250);
+        let a = args(&["--link", "/tmp/robot"]).unwrap().unwrap();
+        assert_eq!(
+            options(&a).unwrap().transport,
+            Transport::Pty {
+                link: Some("/tmp/robot".into())
+            }
+        );
+    }
+
+    #[test]
+    fn bad_flags_are_one_line_naming_the_flag_with_exit_code_2() {
+        for (list, flag) in [
+            (&["--rate", "5"][..], "--rate"),
+            (&["--rate", "fast"][..], "--rate"),
+            (&["--tcp", "localhost"][..], "--tcp"),
+            (&["--tcp", "10.1.2.3:4000"][..], "--tcp"),
+            (&["--robot", "/no/such/dir"][..], "--robot"),
+            (&["--link", "a", "--tcp", "127.0.0.1:1"][..], "--link"),
+            (&["--bogus"][..], "--bogus"),
+        ] {
+            let failure = match args(list) {
+                Err(f) => f,
+                Ok(a) => options(&a.unwrap()).unwrap_err(),
+            };
+            assert_eq!(failure.code(), 2, "{list:?}");
+            let message = failure.message();
+            assert!(!message.contains('\n'), "{list:?}: {message}");
+            assert!(message.contains(flag), "{list:?}: {message}");
+        }
+    }
+}

@@ -1,0 +1,303 @@
+//! # quadwalk-virtual — the robot without the robot
+//!
+//! [`quadwalk_robot::Robot`], the very application the Teensy runs, on a simulated servo bus
+//! ([`SimBus`]: it records the pulses and the output enable), stepped in real time at the
+//! control rate and speaking `quadwalk-link` over a pseudo-terminal (`/dev/pts/N`, opened by a
+//! host as it would open the Teensy's `/dev/ttyACM0`) or a loopback TCP port. Hosts (the
+//! viewer's `--serial`, tests) cannot tell it from the real robot on the link, apart from the
+//! servos not moving anything.
+//!
+//! ## Timing
+//! One thread runs the robot on a drift-free schedule: control step `k` (from 1) is due at
+//! `start + k · period`; the thread sleeps until then, or runs at once when it is late (late
+//! steps are counted by the robot as overruns; none is skipped). The robot's time is the
+//! microseconds since `start` when the step runs. At each step the thread hands the robot the
+//! bytes that arrived since the last one, runs [`quadwalk_robot::Robot::step`], and writes the
+//! queued frames without blocking — as the firmware's control and USB tasks do.
+//!
+//! ## Use
+//! ```no_run
+//! use quadwalk_virtual::{Options, VirtualRobot};
+//!
+//! let robot = VirtualRobot::spawn(Options::default())?;
+//! println!("virtual robot: {}", robot.endpoint());
+//! // … a host talks to robot.endpoint().port_name() …
+//! let status = robot.stop()?;
+//! println!("{} control steps", status.steps);
+//! # Ok::<(), quadwalk_virtual::Error>(())
+//! ```
+//! The binary (`cargo run --release -p quadwalk-virtual`) is [`cli`] around this.
+
+pub mod bus;
+pub mod cli;
+mod port;
+
+pub use bus::{BusState, SimBus};
+pub use port::{Endpoint, TX_CAPACITY, TxQueue};
+
+use port::{Port, PtyPort, TcpPort};
+use quadwalk_core::{RobotConfig, TickOutput};
+use quadwalk_link::Phase;
+use quadwalk_robot::{Instant, Robot, RobotError, Settings};
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+/// How the virtual robot is reached.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Transport {
+    /// A new pseudo-terminal; with `link`, a symlink at that path to its slave device (an
+    /// existing symlink there is replaced; any other file is an error).
+    Pty {
+        /// Where to put the symlink.
+        link: Option<PathBuf>,
+    },
+    /// A TCP listener on a loopback address (port 0: any free port), one client at a time.
+    Tcp(SocketAddr),
+}
+
+/// What to run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Options {
+    /// The robot (geometry, gait, servo calibration).
+    pub robot: RobotConfig,
+    /// The robot application's settings: control rate, watchdog, home hold, telemetry.
+    pub settings: Settings,
+    /// The pseudo-terminal or TCP.
+    pub transport: Transport,
+}
+
+impl Default for Options {
+    /// The default robot ([`quadwalk_model::Robot::default_robot`]) with the default settings,
+    /// on a pseudo-terminal.
+    fn default() -> Self {
+        Options {
+            robot: quadwalk_model::Robot::default_robot().config,
+            settings: Settings::DEFAULT,
+            transport: Transport::Pty { link: None },
+        }
+    }
+}
+
+/// Why the virtual robot could not start or stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The robot configuration or the settings are invalid.
+    #[error("{0}")]
+    Robot(RobotError),
+    /// The TCP address is not a loopback address.
+    #[error("{0}: not a loopback address (the virtual robot listens on this machine only)")]
+    NotLoopback(SocketAddr),
+    /// The pseudo-terminal could not be made.
+    #[error("pseudo-terminal: {0}")]
+    Pty(#[source] nix::Error),
+    /// The symlink to the pseudo-terminal could not be made.
+    #[error("{}: {source}", path.display())]
+    Link {
+        /// Where it was to go.
+        path: PathBuf,
+        /// Why it could not.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The TCP listener could not be opened.
+    #[error("tcp {addr}: {source}")]
+    Tcp {
+        /// The address asked for.
+        addr: SocketAddr,
+        /// Why it could not.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Reading or writing the port failed.
+    #[error("port: {0}")]
+    Io(#[source] std::io::Error),
+    /// The robot's thread could not be started.
+    #[error("cannot start the robot's thread: {0}")]
+    Thread(#[source] std::io::Error),
+    /// The robot's thread panicked (a bug).
+    #[error("the robot's thread panicked")]
+    Panicked,
+}
+
+/// The robot as its thread last saw it, after a control step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Status {
+    /// Control steps run.
+    pub steps: u64,
+    /// Microseconds since the start, at the last step.
+    pub time_us: u64,
+    /// The robot's phase.
+    pub phase: Phase,
+    /// The last step's output (with the held joints in calibration).
+    pub tick: TickOutput,
+    /// What the simulated board is putting out.
+    pub bus: BusState,
+    /// Frames from the host that did not decode.
+    pub rejected_frames: u32,
+    /// Frames to the host dropped because the transmit queue was full.
+    pub dropped_frames: u32,
+    /// Control steps that ran late.
+    pub overruns: u32,
+}
+
+impl Status {
+    fn of(robot: &Robot<SimBus>, time_us: u64) -> Status {
+        Status {
+            steps: robot.steps(),
+            time_us,
+            phase: robot.phase(),
+            tick: *robot.last_tick(),
+            bus: *robot.bus().state(),
+            rejected_frames: robot.rejected_frames(),
+            dropped_frames: robot.dropped_frames(),
+            overruns: robot.overruns(),
+        }
+    }
+}
+
+/// A running virtual robot. Dropping it stops it too (without the result).
+pub struct VirtualRobot {
+    endpoint: Endpoint,
+    stop: Arc<AtomicBool>,
+    status: Arc<Mutex<Status>>,
+    thread: Option<JoinHandle<Result<(), Error>>>,
+}
+
+impl VirtualRobot {
+    /// Opens the port and starts the robot's thread: the robot boots (attach → home → walking
+    /// position) and answers the link from now on.
+    pub fn spawn(options: Options) -> Result<VirtualRobot, Error> {
+        let robot =
+            Robot::new(SimBus::new(), options.robot, options.settings).map_err(Error::Robot)?;
+        let (port, endpoint): (Box<dyn Port>, Endpoint) = match options.transport {
+            Transport::Pty { link } => {
+                let (port, path) = PtyPort::open()?;
+                if let Some(link) = &link {
+                    make_link(&path, link)?;
+                }
+                (Box::new(port), Endpoint::Pty { path, link })
+            }
+            Transport::Tcp(addr) => {
+                if !addr.ip().is_loopback() {
+                    return Err(Error::NotLoopback(addr));
+                }
+                let (port, local) = TcpPort::bind(addr)?;
+                (Box::new(port), Endpoint::Tcp(local))
+            }
+        };
+        let stop = Arc::new(AtomicBool::new(false));
+        let status = Arc::new(Mutex::new(Status::of(&robot, 0)));
+        let thread = {
+            let stop = Arc::clone(&stop);
+            let status = Arc::clone(&status);
+            std::thread::Builder::new()
+                .name("virtual-robot".into())
+                .spawn(move || run(robot, port, &stop, &status))
+                .map_err(Error::Thread)?
+        };
+        Ok(VirtualRobot {
+            endpoint,
+            stop,
+            status,
+            thread: Some(thread),
+        })
+    }
+
+    /// Where hosts reach it.
+    pub fn endpoint(&self) -> &Endpoint {
+        &self.endpoint
+    }
+
+    /// The robot after its last control step.
+    pub fn status(&self) -> Status {
+        *self.status.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// False once the robot's thread ended (stopped, or failed: [`VirtualRobot::stop`] says
+    /// why).
+    pub fn is_running(&self) -> bool {
+        self.thread.as_ref().is_some_and(|t| !t.is_finished())
+    }
+
+    /// Stops the robot, closes the port and removes the symlink; the last status, or why the
+    /// robot's thread had stopped by itself.
+    pub fn stop(mut self) -> Result<Status, Error> {
+        self.shut_down()?;
+        Ok(self.status())
+    }
+
+    fn shut_down(&mut self) -> Result<(), Error> {
+        self.stop.store(true, Ordering::Relaxed);
+        let result = match self.thread.take() {
+            Some(thread) => thread.join().unwrap_or(Err(Error::Panicked)),
+            None => Ok(()),
+        };
+        if let Endpoint::Pty {
+            path,
+            link: Some(link),
+        } = &self.endpoint
+            && std::fs::read_link(link).is_ok_and(|target| target == *path)
+        {
+            let _ = std::fs::remove_file(link);
+        }
+        result
+    }
+}
+
+impl Drop for VirtualRobot {
+    fn drop(&mut self) {
+        let _ = self.shut_down();
+    }
+}
+
+/// A symlink at `link` to `target`, replacing a symlink already there (a previous run's).
+fn make_link(target: &Path, link: &Path) -> Result<(), Error> {
+    let error = |source| Error::Link {
+        path: link.to_owned(),
+        source,
+    };
+    if let Ok(meta) = std::fs::symlink_metadata(link) {
+        if !meta.file_type().is_symlink() {
+            return Err(error(std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                "exists and is not a symlink",
+            )));
+        }
+        std::fs::remove_file(link).map_err(error)?;
+    }
+    std::os::unix::fs::symlink(target, link).map_err(error)
+}
+
+/// The robot's thread: the drift-free control loop.
+fn run(
+    mut robot: Robot<SimBus>,
+    mut port: Box<dyn Port>,
+    stop: &AtomicBool,
+    status: &Mutex<Status>,
+) -> Result<(), Error> {
+    let rate = u64::from(robot.settings().control_rate_hz.max(1));
+    let start = std::time::Instant::now();
+    let mut queue = TxQueue::new(TX_CAPACITY);
+    let mut received = Vec::new();
+    let mut step: u64 = 0;
+    while !stop.load(Ordering::Relaxed) {
+        step += 1;
+        let due = start + Duration::from_nanos(step.saturating_mul(1_000_000_000) / rate);
+        if let Some(wait) = due.checked_duration_since(std::time::Instant::now()) {
+            std::thread::sleep(wait);
+        }
+        let micros = u64::try_from(start.elapsed().as_micros()).unwrap_or(u64::MAX);
+        let now = Instant::from_micros(micros);
+        received.clear();
+        port.read_available(&mut received)?;
+        robot.receive(now, &received, &mut queue);
+        robot.step(now, &mut queue);
+        port.write_queued(&mut queue)?;
+        *status.lock().unwrap_or_else(PoisonError::into_inner) = Status::of(&robot, micros);
+    }
+    Ok(())
+}

@@ -1,0 +1,82 @@
+//! The `quadwalk-virtual` program: one line and exit code 2 for bad flags; the port line on
+//! start; a clean exit on Ctrl-C (SIGINT), its symlink removed.
+// The fixtures are test code too: a failing unwrap is a failing test.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use common::Client;
+use nix::sys::signal::{Signal, kill};
+use nix::unistd::Pid;
+use quadwalk_link::{Report, Request};
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_quadwalk-virtual");
+
+#[test]
+fn bad_flags_print_one_line_naming_the_flag_and_exit_2() {
+    for (args, flag) in [
+        (&["--rate", "10"][..], "--rate"),
+        (&["--frobnicate"][..], "--frobnicate"),
+        (&["--tcp", "nowhere"][..], "--tcp"),
+        (&["--robot", "/no/such/robot"][..], "--robot"),
+    ] {
+        let out = Command::new(BIN).args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let stderr = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(stderr.lines().count(), 1, "{args:?}: {stderr}");
+        assert!(stderr.contains(flag), "{args:?}: {stderr}");
+        assert!(out.stdout.is_empty());
+    }
+}
+
+#[test]
+fn it_prints_its_port_serves_it_and_exits_cleanly_on_ctrl_c() {
+    let dir = tempfile::tempdir().unwrap();
+    let link = dir.path().join("robot");
+    let mut child = Command::new(BIN)
+        .arg("--link")
+        .arg(&link)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    stdout.read_line(&mut line).unwrap();
+    let device = line
+        .strip_prefix("virtual robot: serial port ")
+        .and_then(|rest| rest.split(' ').next())
+        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+        .trim()
+        .to_owned();
+    assert!(device.starts_with("/dev/pts/"), "{line}");
+    assert_eq!(
+        std::fs::read_link(&link).unwrap().display().to_string(),
+        device
+    );
+
+    let mut host = Client::open(&device);
+    let seq = host.send(Request::Ping { host_time_us: 99 });
+    assert!(matches!(
+        host.answer(seq),
+        Report::Pong {
+            host_time_us: 99,
+            ..
+        }
+    ));
+
+    kill(Pid::from_raw(child.id() as i32), Signal::SIGINT).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        assert!(Instant::now() < deadline, "still running after SIGINT");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert_eq!(status.code(), Some(0));
+    assert!(!link.exists(), "the symlink is removed");
+}
