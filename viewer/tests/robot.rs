@@ -148,3 +148,57 @@ fn the_link_reconnects_when_the_robot_comes_back() {
     );
     robot.stop().unwrap();
 }
+
+#[test]
+fn calibration_moves_one_servo_on_the_robot_and_saves_what_was_found() {
+    use quadwalk_core::{Joint, LegId};
+    use quadwalk_viewer::remote::{Calibration, Field};
+    let robot = VirtualRobot::spawn(Options::default()).unwrap();
+    let mut link = RobotLink::connect(Port::parse(&robot.endpoint().port_name()));
+    wait_for(&mut link, "ready telemetry", ready_telemetry);
+
+    // The panel: pick the left rear femur, move it to 150°, then 161.5°.
+    let mut calibration = Calibration::default();
+    (calibration.leg, calibration.joint) = (LegId::LeftRear, Joint::Femur);
+    assert_eq!(
+        calibration.move_to_send(),
+        None,
+        "nothing moves until asked"
+    );
+    calibration.moving = true;
+    let servo =
+        quadwalk_core::RobotConfig::SEED.servos[LegId::LeftRear.index()][Joint::Femur.index()];
+    for deg in [150.0, 161.5] {
+        calibration.servo_deg = deg;
+        let request = calibration.move_to_send().expect("a move");
+        assert_eq!(calibration.move_to_send(), None, "sent once");
+        link.send(request);
+        wait_for(&mut link, "the moved servo in the telemetry", |e| {
+            matches!(e, LinkEvent::Report(Report::Telemetry(t))
+                if t.phase == Phase::Calibrating
+                    && t.tick.joint(LegId::LeftRear, Joint::Femur).pulse_ticks == servo.ticks(deg))
+        });
+    }
+    calibration.set(Field::Zero);
+    calibration.servo_deg = 20.0;
+    calibration.set(Field::Min);
+    robot.stop().unwrap();
+
+    // Saved into a copy of the robot's files: only those two numbers change.
+    let dir = tempfile::tempdir().unwrap();
+    let toml = dir.path().join(quadwalk_model::CALIBRATION_FILE);
+    std::fs::write(&toml, quadwalk_model::DEFAULT_CALIBRATION).unwrap();
+    std::fs::write(
+        dir.path().join(quadwalk_model::URDF_FILE),
+        quadwalk_model::DEFAULT_URDF,
+    )
+    .unwrap();
+    calibration
+        .save(&toml, quadwalk_model::DEFAULT_URDF)
+        .unwrap();
+    let saved = quadwalk_model::Robot::load(dir.path()).unwrap();
+    let femur = saved.config.servos[LegId::LeftRear.index()][Joint::Femur.index()];
+    assert_eq!((femur.zero_deg, femur.min_deg), (161.5, 20.0));
+    assert_eq!(femur.max_deg, servo.max_deg);
+    assert_eq!(femur.home_deg, servo.home_deg);
+}
