@@ -18,13 +18,14 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 /// The protocol version, the first byte of every packet. A change of any message's layout (the
-/// postcard encoding of the types in [`crate::message`], including the core types they hold)
-/// must change it; `tests/golden.rs` holds the encoding of known messages so such a change
-/// cannot slip through.
+/// postcard encoding of [`crate::HostMessage`], [`crate::Report`] and every type they hold,
+/// the core's included) must change it; `tests/golden.rs` holds the encoding of known messages
+/// so such a change cannot slip through.
 pub const VERSION: u8 = 1;
 
 /// The longest packet (version, message and CRC, before COBS) either side sends or accepts,
-/// bytes. The largest message, [`crate::Report::Telemetry`], takes about 710.
+/// bytes. The largest message, [`crate::Report::Telemetry`], takes at most 756 (every integer
+/// at its widest; about 720 in practice).
 pub const MAX_PACKET: usize = 1024;
 
 /// The longest frame on the wire: [`MAX_PACKET`] after COBS, plus the delimiter, bytes.
@@ -94,7 +95,9 @@ pub fn encode<'a, M: Serialize>(message: &M, buf: &'a mut [u8]) -> Result<&'a [u
     };
     let crc_at = 1 + body_len;
     let crc = crc32fast::hash(packet.get(..crc_at).ok_or(EncodeError::TooLong)?);
-    let packet = packet.get_mut(..crc_at + CRC_LEN).ok_or(EncodeError::TooLong)?;
+    let packet = packet
+        .get_mut(..crc_at + CRC_LEN)
+        .ok_or(EncodeError::TooLong)?;
     if let Some(slot) = packet.get_mut(crc_at..) {
         slot.copy_from_slice(&crc.to_le_bytes());
     }
@@ -103,8 +106,14 @@ pub fn encode<'a, M: Serialize>(message: &M, buf: &'a mut [u8]) -> Result<&'a [u
     buf.get(..=len).ok_or(EncodeError::TooLong)
 }
 
-/// Decodes one frame's bytes (without its delimiter) into a message.
+/// Decodes one frame's bytes into a message. The frame's delimiter may end them (so
+/// `decode(encode(..)?)` works); a zero byte anywhere else is [`DecodeError::Cobs`], never
+/// the end of the frame with the rest ignored.
 pub fn decode<M: DeserializeOwned>(frame: &[u8]) -> Result<M, DecodeError> {
+    let frame = frame.strip_suffix(&[0]).unwrap_or(frame);
+    if frame.contains(&0) {
+        return Err(DecodeError::Cobs);
+    }
     let mut packet = [0u8; MAX_FRAME];
     let buf = packet.get_mut(..frame.len()).ok_or(DecodeError::TooLong)?;
     buf.copy_from_slice(frame);

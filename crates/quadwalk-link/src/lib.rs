@@ -38,9 +38,13 @@
 #![forbid(unsafe_code)]
 
 pub mod frame;
+#[doc(hidden)]
+pub mod fuzzing;
 mod message;
 
-pub use frame::{DecodeError, Decoder, EncodeError, MAX_FRAME, MAX_PACKET, VERSION, decode, encode};
+pub use frame::{
+    DecodeError, Decoder, EncodeError, MAX_FRAME, MAX_PACKET, VERSION, decode, encode,
+};
 pub use message::{
     Action, Event, Fault, HostMessage, Phase, Rejection, Report, Request, SCHEDULE_LEN, Telemetry,
 };
