@@ -15,6 +15,7 @@ impl Drop for Reaper {
     fn drop(&mut self) {
         let _ = Command::new("kill")
             .args(["-TERM", &self.0.id().to_string()])
+            .stderr(Stdio::null())
             .status();
         let t0 = Instant::now();
         while t0.elapsed() < Duration::from_secs(3) {
@@ -71,17 +72,15 @@ fn start_xvfb() -> (Reaper, String) {
     (Reaper(xvfb), display)
 }
 
-#[test]
-#[ignore = "needs Xvfb, xdotool and a Vulkan driver: `cargo xtask test` runs it"]
-fn keys_steer_the_window_and_the_log_shows_the_body_walking_forward() {
-    let (_xvfb, display) = start_xvfb();
-    let dir = tempfile::tempdir().unwrap();
-    let log = dir.path().join("window.mcap");
+/// Starts the window with `args` and `--log LOG`, holds W for four seconds, quits with Esc;
+/// returns the window's log.
+fn hold_w_then_quit(display: &str, args: &[&str], log: &std::path::Path) -> LogReader {
     let viewer = Command::new(env!("CARGO_BIN_EXE_quadwalk-viewer"))
         .arg("--log")
-        .arg(&log)
+        .arg(log)
         .args(["--exit-after", "60", "--width", "1024", "--height", "640"])
-        .env("DISPLAY", &display)
+        .args(args)
+        .env("DISPLAY", display)
         .env_remove("WAYLAND_DISPLAY")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -92,7 +91,7 @@ fn keys_steer_the_window_and_the_log_shows_the_body_walking_forward() {
     // Wait for the window, focus it, let it draw a few frames.
     let t0 = Instant::now();
     let window = loop {
-        let id = xdotool(&display, &["search", "--name", "quadwalk-viewer"]);
+        let id = xdotool(display, &["search", "--name", "quadwalk-viewer"]);
         if let Some(first) = id.lines().next().filter(|l| !l.is_empty()) {
             break first.to_owned();
         }
@@ -107,15 +106,15 @@ fn keys_steer_the_window_and_the_log_shows_the_body_walking_forward() {
         assert!(t0.elapsed() < Duration::from_secs(30), "no window");
         std::thread::sleep(Duration::from_millis(200));
     };
-    xdotool(&display, &["windowfocus", "--sync", &window]);
+    xdotool(display, &["windowfocus", "--sync", &window]);
     std::thread::sleep(Duration::from_secs(2));
 
     // Hold W for four seconds, then quit with Esc.
-    xdotool(&display, &["keydown", "--window", &window, "w"]);
+    xdotool(display, &["keydown", "--window", &window, "w"]);
     std::thread::sleep(Duration::from_secs(4));
-    xdotool(&display, &["keyup", "--window", &window, "w"]);
+    xdotool(display, &["keyup", "--window", &window, "w"]);
     std::thread::sleep(Duration::from_millis(500));
-    xdotool(&display, &["key", "--window", &window, "Escape"]);
+    xdotool(display, &["key", "--window", &window, "Escape"]);
 
     let t0 = Instant::now();
     let status = loop {
@@ -131,8 +130,12 @@ fn keys_steer_the_window_and_the_log_shows_the_body_walking_forward() {
         let _ = e.read_to_string(&mut stderr);
     }
     assert!(status.success(), "viewer failed: {stderr}");
+    LogReader::open(log).expect("the window's log is finished")
+}
 
-    let log = LogReader::open(&log).expect("the window's log is finished");
+/// The log starts standing, W steered forward, the body walked forward, one tick per control
+/// step in order.
+fn check_walked_forward(log: &LogReader) {
     let forward: Vec<f32> = log
         .commands()
         .map(|c| c.unwrap().message.steering.forward)
@@ -147,8 +150,40 @@ fn keys_steer_the_window_and_the_log_shows_the_body_walking_forward() {
     let x0 = ticks[0].body_state.pose.position[0];
     let x1 = ticks[ticks.len() - 1].body_state.pose.position[0];
     assert!(x1 - x0 > 0.05, "the body moved forward: {x0} -> {x1}");
-    // One tick per 10 ms of simulated time, in order.
     for pair in ticks.windows(2) {
         assert_eq!(pair[1].joint_commands.tick, pair[0].joint_commands.tick + 1);
     }
+}
+
+#[test]
+#[ignore = "needs Xvfb, xdotool and a Vulkan driver: `cargo xtask test` runs it"]
+fn keys_steer_the_window_and_the_log_shows_the_body_walking_forward() {
+    let (_xvfb, display) = start_xvfb();
+    let dir = tempfile::tempdir().unwrap();
+    let log = hold_w_then_quit(&display, &[], &dir.path().join("window.mcap"));
+    check_walked_forward(&log);
+}
+
+#[test]
+#[ignore = "needs Xvfb, xdotool and a Vulkan driver: `cargo xtask test` runs it"]
+fn keys_steer_the_virtual_robot_and_the_log_shows_what_the_robot_did() {
+    let robot =
+        quadwalk_virtual::VirtualRobot::spawn(quadwalk_virtual::Options::default()).unwrap();
+    let port = robot.endpoint().port_name();
+    let (_xvfb, display) = start_xvfb();
+    let dir = tempfile::tempdir().unwrap();
+    let log = hold_w_then_quit(
+        &display,
+        &["--serial", &port],
+        &dir.path().join("robot.mcap"),
+    );
+    check_walked_forward(&log);
+    // The robot walked (its own odometry, which the log holds) and stood again after Esc
+    // (the window sends a stand command as it closes; the last steps take under a second).
+    std::thread::sleep(Duration::from_millis(1500));
+    let status = robot.stop().unwrap();
+    assert_eq!(status.rejected_frames, 0);
+    assert_eq!(status.tick.state, quadwalk_core::BodyState::Standing);
+    let x = status.tick.world_from_body.translation.vector.x;
+    assert!(x > 0.05, "the robot moved {x} m");
 }
