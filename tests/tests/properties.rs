@@ -136,20 +136,7 @@ enum Fault {
 }
 
 /// The steering inputs in the order [`Fault::Input`] indexes them.
-const INPUTS: [Input; 12] = [
-    Input::Forward,
-    Input::Left,
-    Input::Turn,
-    Input::Height,
-    Input::Roll,
-    Input::Pitch,
-    Input::Yaw,
-    Input::ShiftX,
-    Input::ShiftY,
-    Input::Speed,
-    Input::Ramp,
-    Input::Slew,
-];
+const INPUTS: [Input; 12] = Input::ALL;
 
 /// One step of a random sequence: a command held for a few ticks.
 #[derive(Clone, Copy, Debug)]

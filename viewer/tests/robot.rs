@@ -12,24 +12,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-const SCRIPT: &str = r#"
-duration = 4.0
-rate = 100
-[[command]]
-t = 0.0
-gait = "walk"
-steer = { speed = 0.2, forward = 1.0 }
-[[command]]
-t = 1.5
-steer = { speed = 0.2, forward = 0.6, turn = 0.5 }
-[[command]]
-t = 2.5
-gait = "trot"
-steer = { speed = 0.25, forward = 0.8, left = -0.3 }
-[[command]]
-t = 3.6
-action = "stand"
-"#;
+const SCRIPT: &str = include_str!("data/robot-walk.toml");
 
 fn viewer(args: &[&str]) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_quadwalk-viewer"))

@@ -79,6 +79,19 @@ impl Command {
         mode: Mode::Walk,
     };
 
+    /// Walk in the walk gait with the `forward` and `turn` inputs (in `[−1, 1]`), everything
+    /// else as in [`Command::STAND`].
+    pub const fn walk(forward: f32, turn: f32) -> Command {
+        Command {
+            steering: Steering {
+                forward,
+                turn,
+                ..Steering::STAND
+            },
+            ..Command::STAND
+        }
+    }
+
     /// Checks the command against the robot's limits.
     pub fn validate(&self, config: &RobotConfig) -> Result<(), CommandError> {
         self.steering
@@ -953,14 +966,7 @@ mod tests {
     const DT: f32 = 0.01;
 
     fn walk(forward: f32, turn: f32) -> Command {
-        Command {
-            steering: Steering {
-                forward,
-                turn,
-                ..Steering::STAND
-            },
-            ..Command::STAND
-        }
+        Command::walk(forward, turn)
     }
 
     fn run(body: &mut Body, command: &Command, ticks: usize) -> TickOutput {

@@ -42,6 +42,19 @@ pub enum Gait {
 }
 
 impl Gait {
+    /// A number per kind of gait: the named gaits 0–5 in [`Gait::NAMED`] order, custom 6.
+    pub const fn kind(&self) -> u8 {
+        match self {
+            Gait::Walk => 0,
+            Gait::Trot => 1,
+            Gait::Pace => 2,
+            Gait::Canter => 3,
+            Gait::JackSparrow => 4,
+            Gait::Bound => 5,
+            Gait::Custom(_) => 6,
+        }
+    }
+
     /// The six named gaits, in the order of the viewer's keys 1–6.
     pub const NAMED: [Gait; 6] = [
         Gait::Walk,

@@ -210,6 +210,24 @@ pub enum Input {
     Slew,
 }
 
+impl Input {
+    /// Every input, in the order of [`Steering::values`].
+    pub const ALL: [Input; 12] = [
+        Input::Forward,
+        Input::Left,
+        Input::Turn,
+        Input::Height,
+        Input::Roll,
+        Input::Pitch,
+        Input::Yaw,
+        Input::ShiftX,
+        Input::ShiftY,
+        Input::Speed,
+        Input::Ramp,
+        Input::Slew,
+    ];
+}
+
 /// Why steering was rejected.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]

@@ -109,6 +109,16 @@ pub enum Report {
     Telemetry(Telemetry),
 }
 
+impl Report {
+    /// The telemetry, when this is [`Report::Telemetry`].
+    pub fn as_telemetry(&self) -> Option<&Telemetry> {
+        match self {
+            Report::Telemetry(t) => Some(t),
+            _ => None,
+        }
+    }
+}
+
 /// One control step, as the robot ran it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Telemetry {

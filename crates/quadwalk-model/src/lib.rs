@@ -47,6 +47,7 @@
 #![forbid(unsafe_code)]
 
 mod calibration;
+pub mod cli;
 pub mod codegen;
 mod edit;
 mod error;

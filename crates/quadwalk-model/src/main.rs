@@ -176,15 +176,7 @@ fn main() -> ExitCode {
                 return ExitCode::from(2);
             }
             if e.use_stderr() {
-                // clap's message, without its usage block, on one line.
-                let text = e.to_string();
-                let message: Vec<&str> = text
-                    .lines()
-                    .map(str::trim)
-                    .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more"))
-                    .filter(|l| !l.is_empty())
-                    .collect();
-                eprintln!("{} (try --help)", message.join(" "));
+                eprintln!("error: {} (try --help)", quadwalk_model::cli::one_line(&e));
                 return ExitCode::from(2);
             }
             // --help and --version.

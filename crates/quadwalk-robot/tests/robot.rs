@@ -121,14 +121,7 @@ fn frame(seq: u32, request: Request) -> Vec<u8> {
 }
 
 fn walk(forward: f32, turn: f32) -> Command {
-    Command {
-        steering: Steering {
-            forward,
-            turn,
-            ..Steering::STAND
-        },
-        ..Command::STAND
-    }
+    Command::walk(forward, turn)
 }
 
 fn stand() -> Command {
@@ -207,6 +200,18 @@ impl<B: ServoBus> Rig<B> {
         let from = self.wire.reports.len();
         self.robot.receive(at(self.now_ms), bytes, &mut self.wire);
         self.wire.reports[from..].to_vec()
+    }
+
+    /// Arms (after a fault, a disarm or calibration) and checks that the whole boot runs again,
+    /// from attach to ready.
+    fn rearm(&mut self) {
+        assert!(matches!(
+            self.ask(Request::Action(Action::Arm)),
+            Answer::Ack(_)
+        ));
+        assert_eq!(self.robot.phase(), Phase::Detached);
+        let events = self.step_until(Event::Ready);
+        assert_eq!(events, [Event::Attached, Event::Home, Event::Ready]);
     }
 
     /// Steps until `event` (within 10 s), returning the events seen on the way.
@@ -1058,13 +1063,7 @@ fn a_servo_move_holds_every_servo_and_moves_one() {
 
     // Arm: outputs off, then the whole boot again.
     let n = rig.robot.bus().ops.len();
-    assert!(matches!(
-        rig.ask(Request::Action(Action::Arm)),
-        Answer::Ack(_)
-    ));
-    assert_eq!(rig.robot.phase(), Phase::Detached);
-    let events = rig.step_until(Event::Ready);
-    assert_eq!(events, [Event::Attached, Event::Home, Event::Ready]);
+    rig.rearm();
     let ops = &rig.robot.bus().ops;
     assert_eq!(ops[n], Op::Disable);
     assert_eq!(ops[n + 1], Op::Attach(CONFIG.pca9685.prescale()));
@@ -1130,13 +1129,7 @@ fn a_fault_while_walking_stops_all_output_until_re_armed() {
 
     // Re-arm: the whole boot again, from attach.
     rig.robot.bus_mut().fail_writes = false;
-    assert!(matches!(
-        rig.ask(Request::Action(Action::Arm)),
-        Answer::Ack(_)
-    ));
-    assert_eq!(rig.robot.phase(), Phase::Detached);
-    let events = rig.step_until(Event::Ready);
-    assert_eq!(events, [Event::Attached, Event::Home, Event::Ready]);
+    rig.rearm();
     assert_eq!(rig.robot.bus().ops[n], Op::Attach(101));
 }
 

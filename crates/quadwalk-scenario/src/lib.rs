@@ -273,16 +273,7 @@ fn clamp_byte(c: Clamp) -> u8 {
 }
 
 fn write_gait(h: &mut Fnv1a64, g: &Gait) {
-    let b = match g {
-        Gait::Walk => 0,
-        Gait::Trot => 1,
-        Gait::Pace => 2,
-        Gait::Canter => 3,
-        Gait::JackSparrow => 4,
-        Gait::Bound => 5,
-        Gait::Custom(_) => 6,
-    };
-    h.write_u8(b);
+    h.write_u8(g.kind());
     if let Gait::Custom(offsets) = g {
         for o in offsets {
             h.write_f32(*o);

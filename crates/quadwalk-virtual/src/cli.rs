@@ -30,56 +30,11 @@ pub struct Args {
     pub rate: u32,
 }
 
-/// A failure and its exit code.
-#[derive(Debug, PartialEq, Eq)]
-pub enum Failure {
-    /// Bad flags or robot directory: exit code 2.
-    Usage(String),
-    /// A failure while running: exit code 1.
-    Runtime(String),
-}
-
-impl Failure {
-    /// The process exit code.
-    pub fn code(&self) -> i32 {
-        match self {
-            Failure::Usage(_) => 2,
-            Failure::Runtime(_) => 1,
-        }
-    }
-
-    /// The one-line message.
-    pub fn message(&self) -> &str {
-        match self {
-            Failure::Usage(m) | Failure::Runtime(m) => m,
-        }
-    }
-}
+pub use quadwalk_model::cli::Failure;
 
 /// Parses `argv`; `Ok(None)` when clap printed help or the version.
 pub fn parse(argv: impl IntoIterator<Item = std::ffi::OsString>) -> Result<Option<Args>, Failure> {
-    match Args::try_parse_from(argv) {
-        Ok(a) => Ok(Some(a)),
-        Err(e) => {
-            use clap::error::ErrorKind;
-            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
-                let _ = e.print();
-                return Ok(None);
-            }
-            // clap's message is several lines (the problem, usage, tips): keep its first
-            // paragraph, on one line.
-            let text = e.to_string();
-            let first: Vec<&str> = text
-                .lines()
-                .map(str::trim)
-                .skip_while(|l| l.is_empty())
-                .take_while(|l| !l.is_empty())
-                .collect();
-            let first = first.join(" ");
-            let first = first.trim_start_matches("error: ");
-            Err(Failure::Usage(format!("{first} (see --help)")))
-        }
-    }
+    quadwalk_model::cli::parse(argv)
 }
 
 /// The options the flags ask for: the robot loaded, the settings checked.

@@ -127,15 +127,7 @@ pub fn phase_kind(p: Phase) -> usize {
 
 pub const GAITS: usize = 7;
 pub fn gait_kind(g: Gait) -> usize {
-    match g {
-        Gait::Walk => 0,
-        Gait::Trot => 1,
-        Gait::Pace => 2,
-        Gait::Canter => 3,
-        Gait::JackSparrow => 4,
-        Gait::Bound => 5,
-        Gait::Custom(_) => 6,
-    }
+    usize::from(g.kind())
 }
 
 pub const MODES: usize = 3;
@@ -193,20 +185,7 @@ pub fn report_kind(r: &Report) -> usize {
 // Every variant
 // ---------------------------------------------------------------------------------------------
 
-pub const ALL_INPUTS: [Input; INPUTS] = [
-    Input::Forward,
-    Input::Left,
-    Input::Turn,
-    Input::Height,
-    Input::Roll,
-    Input::Pitch,
-    Input::Yaw,
-    Input::ShiftX,
-    Input::ShiftY,
-    Input::Speed,
-    Input::Ramp,
-    Input::Slew,
-];
+pub const ALL_INPUTS: [Input; INPUTS] = Input::ALL;
 
 pub const ALL_FAULTS: [Fault; FAULTS] = [Fault::Attach, Fault::Write, Fault::Enable];
 

@@ -173,10 +173,8 @@ impl Client {
     pub fn telemetry(&self) -> Vec<Telemetry> {
         self.seen
             .iter()
-            .filter_map(|r| match r {
-                Report::Telemetry(t) => Some(*t),
-                _ => None,
-            })
+            .filter_map(Report::as_telemetry)
+            .copied()
             .collect()
     }
 
@@ -203,14 +201,7 @@ pub fn answer_seq(report: &Report) -> Option<u32> {
 }
 
 pub fn walk(forward: f32, turn: f32) -> Command {
-    Command {
-        steering: Steering {
-            forward,
-            turn,
-            ..Steering::STAND
-        },
-        ..Command::STAND
-    }
+    Command::walk(forward, turn)
 }
 
 /// The command the robot holds when it becomes ready.
