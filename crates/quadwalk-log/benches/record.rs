@@ -2,8 +2,11 @@
 //!
 //! `cargo bench -p quadwalk-log --bench record` first prints, per zstd level, the size of 60 s
 //! of simulated walking at 100 Hz scaled to an hour and the CPU time per tick of the calling
-//! thread and of the writer thread; then criterion measures `Recorder::record_tick` (all
-//! channels of one tick: `/joint_commands`, `/body_state`, `/tf`), amortised over whole runs:
+//! thread and of the writer thread, and at the default level the size of each channel: its
+//! messages from the same recording written alone into the same chunks (MCAP chunks mix the
+//! channels, so the compressed size of one channel exists only that way); then criterion
+//! measures `Recorder::record_tick` (all channels of one tick: `/joint_commands`,
+//! `/body_state`, `/tf`), amortised over whole runs:
 //! - `record/tick`: the caller's time (serialising and queueing), with a queue long enough
 //!   that it never waits for the writer;
 //! - `record/tick_with_writer`: until the writer thread has compressed and written every chunk
@@ -12,9 +15,13 @@
 //! Targets: ≤ 2 µs per message (3 messages per tick) and ≤ 25 MB per hour.
 
 use criterion::{Criterion, Throughput, criterion_group};
+use mcap::records::{MessageHeader, Record, op};
 use quadwalk_core::{Body, Command, Gait, Mode, RobotConfig, Steering, TickOutput};
+use quadwalk_log::schemas::{MESSAGE_ENCODING, SCHEMA_ENCODING};
 use quadwalk_log::{Recorder, RecorderOptions, RobotInfo};
+use std::collections::BTreeMap;
 use std::hint::black_box;
+use std::io::Cursor;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -27,6 +34,12 @@ const ROBOT: RobotInfo<'static> = RobotInfo {
 
 /// Messages per tick: `/joint_commands`, `/body_state`, `/tf`.
 const MESSAGES_PER_TICK: f64 = 3.0;
+
+/// The channels recorded every tick.
+const TICK_TOPICS: [&str; 3] = ["/joint_commands", "/body_state", "/tf"];
+
+/// Bytes per tick to MB per hour at 100 Hz.
+const MB_PER_HOUR: f64 = 360_000.0 / 1e6;
 
 /// `seconds` of walking at 100 Hz: 20 s each of walking straight, walking while turning and
 /// trotting while turning.
@@ -128,8 +141,164 @@ fn report(ticks: &[TickOutput], zstd_level: u32) {
         "zstd {zstd_level}: {:.0} B per tick, {:.1} MB per hour at 100 Hz; CPU per tick: caller \
          {caller:.0} ns ({:.0} ns per message), writer thread {writer:.0} ns; wall {wall:.0} ns",
         bytes / n,
-        bytes / n * 360_000.0 / 1e6,
+        bytes / n * MB_PER_HOUR,
         caller / MESSAGES_PER_TICK,
+    );
+    if zstd_level == RecorderOptions::default().zstd_level {
+        let Ok(log) = std::fs::read(&path) else {
+            panic!("cannot read {}", path.display());
+        };
+        channel_sizes(&log, zstd_level, n);
+    }
+}
+
+/// One channel's messages, chunk by chunk, and its schema.
+struct ChannelLog {
+    schema_name: String,
+    schema: Vec<u8>,
+    chunks: Vec<Vec<(MessageHeader, Vec<u8>)>>,
+}
+
+/// A log taken apart into the messages of each tick channel, keeping the chunks.
+#[derive(Default)]
+struct Split {
+    schemas: BTreeMap<u16, (String, Vec<u8>)>,
+    topics: BTreeMap<u16, String>,
+    channels: BTreeMap<String, ChannelLog>,
+}
+
+impl Split {
+    fn new(log: &[u8]) -> mcap::McapResult<Split> {
+        let mut split = Split::default();
+        for record in mcap::read::LinearReader::new(log)? {
+            match record? {
+                Record::Chunk { header, data } => {
+                    for record in mcap::read::ChunkReader::new(header, &data)? {
+                        split.add(record?);
+                    }
+                    for channel in split.channels.values_mut() {
+                        channel.chunks.push(Vec::new());
+                    }
+                }
+                record => split.add(record),
+            }
+        }
+        Ok(split)
+    }
+
+    fn add(&mut self, record: Record<'_>) {
+        match record {
+            Record::Schema { header, data } => {
+                self.schemas
+                    .insert(header.id, (header.name, data.into_owned()));
+            }
+            Record::Channel(c) if TICK_TOPICS.contains(&c.topic.as_str()) => {
+                let (schema_name, schema) =
+                    self.schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                self.topics.insert(c.id, c.topic.clone());
+                self.channels.entry(c.topic).or_insert(ChannelLog {
+                    schema_name,
+                    schema,
+                    chunks: vec![Vec::new()],
+                });
+            }
+            Record::Message { header, data } => {
+                let channel = self.topics.get(&header.channel_id);
+                if let Some(c) = channel.and_then(|t| self.channels.get_mut(t))
+                    && let Some(chunk) = c.chunks.last_mut()
+                {
+                    chunk.push((header, data.into_owned()));
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Bytes of each kind of top-level record in an MCAP file, by opcode.
+fn record_bytes(file: &[u8]) -> BTreeMap<u8, usize> {
+    let mut bytes = BTreeMap::new();
+    let mut at = mcap::MAGIC.len();
+    while let Some(head) = file.get(at..at + 9) {
+        let len = head[1..]
+            .iter()
+            .rev()
+            .fold(0usize, |n, &b| n << 8 | usize::from(b));
+        *bytes.entry(head[0]).or_default() += 9 + len;
+        if head[0] == op::FOOTER {
+            break;
+        }
+        at += 9 + len;
+    }
+    bytes
+}
+
+/// `channel` written alone as the recorder writes (the same messages, chunks and zstd level):
+/// the file, and the file with no messages.
+fn alone(topic: &str, channel: &ChannelLog, zstd_level: u32) -> mcap::McapResult<[Vec<u8>; 2]> {
+    let write = |messages: bool| -> mcap::McapResult<Vec<u8>> {
+        let mut writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(zstd_level)
+            .compression_threads(0)
+            .chunk_size(None)
+            .create(Cursor::new(Vec::new()))?;
+        let schema = writer.add_schema(&channel.schema_name, SCHEMA_ENCODING, &channel.schema)?;
+        let id = writer.add_channel(schema, topic, MESSAGE_ENCODING, &BTreeMap::new())?;
+        for chunk in channel.chunks.iter().filter(|_| messages) {
+            for (header, data) in chunk {
+                let header = MessageHeader {
+                    channel_id: id,
+                    ..*header
+                };
+                writer.write_to_known_channel(&header, data)?;
+            }
+            writer.flush()?;
+        }
+        writer.finish()?;
+        Ok(writer.into_inner().into_inner())
+    };
+    Ok([write(true)?, write(false)?])
+}
+
+/// Prints the size of each tick channel of `log`, recorded alone.
+fn channel_sizes(log: &[u8], zstd_level: u32, ticks: f64) {
+    let split = match Split::new(log) {
+        Ok(split) => split,
+        Err(e) => panic!("{e}"),
+    };
+    println!(
+        "zstd {zstd_level}, each channel alone (its messages of the run above written alone into \
+         the same 1 s chunks), per tick:"
+    );
+    let mut sum = 0.0;
+    for topic in TICK_TOPICS {
+        let Some(channel) = split.channels.get(topic) else {
+            panic!("{topic} missing");
+        };
+        let [file, empty] = match alone(topic, channel, zstd_level) {
+            Ok(files) => files,
+            Err(e) => panic!("{topic}: {e}"),
+        };
+        let json: usize = channel.chunks.iter().flatten().map(|(_, d)| d.len()).sum();
+        let records = record_bytes(&file);
+        let size = |opcode| records.get(&opcode).copied().unwrap_or(0) as f64 / ticks;
+        let total = (file.len() - empty.len()) as f64 / ticks;
+        sum += total;
+        println!(
+            "  {topic:16} {:5.0} B of JSON -> {:5.1} B: {:5.1} B chunks + {:4.1} B message \
+             index + {:3.1} B summary ({:4.1} MB per hour)",
+            json as f64 / ticks,
+            total,
+            size(op::CHUNK),
+            size(op::MESSAGE_INDEX),
+            total - size(op::CHUNK) - size(op::MESSAGE_INDEX),
+            total * MB_PER_HOUR,
+        );
+    }
+    println!(
+        "  sum {sum:.1} B ({:.1} MB per hour; recorded together they share some matches)",
+        sum * MB_PER_HOUR
     );
 }
 

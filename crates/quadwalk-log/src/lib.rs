@@ -49,10 +49,12 @@
 //! [`Recorder::finish`] writes the summary; it is idempotent and also runs on drop.
 //!
 //! ## Cost
-//! The calling thread fills reused messages and serialises them with serde_json into a reused
-//! batch buffer (the constant parts of `/tf` are serialised once); a writer thread compresses
-//! and writes, so the control loop does not wait for the disk. `cargo bench -p quadwalk-log`
-//! measures the time per tick and the file size per hour.
+//! The calling thread writes each tick's three messages straight into a reused batch buffer:
+//! the bytes serde_json writes for the message types, without building them, the constant text
+//! (keys, names, link translations, the feet's rotation) prepared when the recorder is created,
+//! nothing allocated per tick. A writer thread compresses and writes, so the control loop does
+//! not wait for the disk. `cargo bench -p quadwalk-log --bench record` measures the CPU time
+//! per tick of both threads, the file size per hour and the size of each channel.
 //!
 //! ## Example
 //! ```no_run
@@ -83,13 +85,13 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+mod encode;
 mod error;
 mod json;
 mod messages;
 mod reader;
 mod recorder;
 pub mod schemas;
-mod tf;
 
 pub use error::LogError;
 pub use messages::{

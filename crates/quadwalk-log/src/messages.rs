@@ -1,9 +1,11 @@
-//! The messages of every channel as serde types: the recorder serialises them, the reader
-//! deserialises them, and the JSON schemas in `schemas/` describe exactly these fields.
+//! The messages of every channel as serde types: the reader deserialises them, the recorder
+//! writes exactly their JSON (serialising `/command` and `/robot_description` with serde, and
+//! writing the per-tick messages directly, see `crate::encode`), and the JSON schemas in
+//! `schemas/` describe exactly these fields.
 //!
-//! Names are `Cow<'static, str>`: the recorder borrows the core's static names (no allocation
-//! per tick), the reader owns what it parsed. Every struct rejects unknown fields, like the
-//! schemas' `additionalProperties: false`.
+//! Names are `Cow<'static, str>`: the constructors borrow the core's static names, the reader
+//! owns what it parsed. Every struct rejects unknown fields, like the schemas'
+//! `additionalProperties: false`.
 
 use quadwalk_core::leg::{link_names, link_transforms};
 use quadwalk_core::{Command, Gait, Geometry, Isometry3, Joint, LegId, Mode, Steering, TickOutput};
@@ -70,30 +72,24 @@ pub struct JointMsg {
 impl JointCommandsMsg {
     /// The message of one tick.
     pub fn from_tick(out: &TickOutput) -> JointCommandsMsg {
-        let mut msg = JointCommandsMsg {
-            tick: 0,
-            joints: Vec::with_capacity(12),
-        };
-        msg.fill(out);
-        msg
-    }
-
-    /// Overwrites this message with `out`'s, reusing its storage.
-    pub(crate) fn fill(&mut self, out: &TickOutput) {
-        self.tick = out.tick;
-        self.joints.clear();
-        for leg in LegId::ALL {
-            for joint in Joint::ALL {
+        let joints = LegId::ALL
+            .into_iter()
+            .flat_map(|leg| Joint::ALL.map(|joint| (leg, joint)))
+            .map(|(leg, joint)| {
                 let cmd = out.joint(leg, joint);
-                self.joints.push(JointMsg {
+                JointMsg {
                     name: Cow::Borrowed(leg.joint_name(joint)),
                     position: cmd.angle_rad,
                     servo_degrees: cmd.servo_deg,
                     pulse: cmd.pulse_ticks,
                     channel: cmd.channel,
                     clamped: cmd.clamp.is_clamped(),
-                });
-            }
+                }
+            })
+            .collect();
+        JointCommandsMsg {
+            tick: out.tick,
+            joints,
         }
     }
 }
@@ -170,60 +166,37 @@ impl PoseMsg {
 impl BodyStateMsg {
     /// The message of one tick.
     pub fn from_tick(out: &TickOutput) -> BodyStateMsg {
-        let mut msg = BodyStateMsg::empty();
-        msg.fill(out);
-        msg
-    }
-
-    /// A message with room for four feet and four polygon corners, to be filled.
-    pub(crate) fn empty() -> BodyStateMsg {
-        BodyStateMsg {
-            tick: 0,
-            state: Cow::Borrowed(""),
-            gait: Cow::Borrowed(""),
-            phase: 0.0,
-            feet: Vec::with_capacity(4),
-            com: [0.0; 3],
-            support_polygon: Vec::with_capacity(4),
-            stability_margin: 0.0,
-            pose: PoseMsg {
-                position: [0.0; 3],
-                orientation: [0.0, 0.0, 0.0, 1.0],
-            },
-            compensation: [0.0; 2],
-            ground_speed: 0.0,
-        }
-    }
-
-    /// Overwrites this message with `out`'s, reusing its storage.
-    pub(crate) fn fill(&mut self, out: &TickOutput) {
-        self.tick = out.tick;
-        self.state = Cow::Borrowed(out.state.name());
-        self.gait = Cow::Borrowed(out.gait.name());
-        self.phase = micro(out.phase);
-        self.feet.clear();
-        for (leg, foot) in LegId::ALL.iter().zip(&out.feet) {
-            self.feet.push(FootMsg {
+        let feet = LegId::ALL
+            .iter()
+            .zip(&out.feet)
+            .map(|(leg, foot)| FootMsg {
                 leg: Cow::Borrowed(leg.short_name()),
                 position: micro3(&foot.position_m),
                 target: micro3(&foot.target_m),
                 phase: micro(foot.phase),
                 stance: foot.stance,
                 reachable: foot.reachable,
-            });
+            })
+            .collect();
+        let support_polygon = out
+            .support
+            .points()
+            .iter()
+            .map(|p| [micro(p.x), micro(p.y)])
+            .collect();
+        BodyStateMsg {
+            tick: out.tick,
+            state: Cow::Borrowed(out.state.name()),
+            gait: Cow::Borrowed(out.gait.name()),
+            phase: micro(out.phase),
+            feet,
+            com: micro3(&out.com_m),
+            support_polygon,
+            stability_margin: micro(out.stability_margin_m),
+            pose: PoseMsg::from_isometry(&out.world_from_body),
+            compensation: [micro(out.compensation_m.x), micro(out.compensation_m.y)],
+            ground_speed: micro(out.ground_speed_mps),
         }
-        self.com = micro3(&out.com_m);
-        self.support_polygon.clear();
-        self.support_polygon.extend(
-            out.support
-                .points()
-                .iter()
-                .map(|p| [micro(p.x), micro(p.y)]),
-        );
-        self.stability_margin = micro(out.stability_margin_m);
-        self.pose = PoseMsg::from_isometry(&out.world_from_body);
-        self.compensation = [micro(out.compensation_m.x), micro(out.compensation_m.y)];
-        self.ground_speed = micro(out.ground_speed_mps);
     }
 }
 
@@ -344,17 +317,21 @@ pub struct FrameTransformsMsg {
 }
 
 /// One `foxglove.FrameTransform`: the child frame's pose in the parent frame.
+///
+/// The fields are in the order written: the frames and the translation (constant for every
+/// link) before the timestamp and the rotation (which change), so that zstd finds each link's
+/// constant text in one piece (about 11 B per tick less than Foxglove's order at level 9).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrameTransformMsg {
-    /// When the transform holds.
-    pub timestamp: TimeMsg,
     /// The parent frame.
     pub parent_frame_id: Cow<'static, str>,
     /// The child frame.
     pub child_frame_id: Cow<'static, str>,
     /// The child's origin in the parent frame, metres.
     pub translation: Vector3Msg,
+    /// When the transform holds.
+    pub timestamp: TimeMsg,
     /// The child's orientation in the parent frame.
     pub rotation: QuaternionMsg,
 }
@@ -415,7 +392,6 @@ pub const TRANSFORMS_PER_TICK: usize = 1 + 4 * 4;
 impl FrameTransformMsg {
     fn new(parent: &'static str, child: &'static str) -> FrameTransformMsg {
         FrameTransformMsg {
-            timestamp: TimeMsg { sec: 0, nsec: 0 },
             parent_frame_id: Cow::Borrowed(parent),
             child_frame_id: Cow::Borrowed(child),
             translation: Vector3Msg {
@@ -423,6 +399,7 @@ impl FrameTransformMsg {
                 y: 0.0,
                 z: 0.0,
             },
+            timestamp: TimeMsg { sec: 0, nsec: 0 },
             rotation: QuaternionMsg {
                 x: 0.0,
                 y: 0.0,

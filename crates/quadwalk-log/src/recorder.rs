@@ -1,26 +1,26 @@
 //! The recorder: the caller serialises, a writer thread compresses and writes.
 //!
 //! ```text
-//! record_tick ─► fill the reused messages ─► serde_json into the batch buffer
+//! record_tick ─► JSON written straight into the batch buffer (crate::encode)
 //!             ─► (every 64 KiB or at a flush) batch ─► bounded queue ─► writer thread
 //! writer thread: mcap::Writer (zstd chunks) ─► BufWriter<File>; flush jobs close the chunk
 //! ```
 //! The caller decides where chunks end (always between two ticks), so the writer thread only
 //! follows orders; batches come back for reuse, so steady-state recording allocates nothing.
 
+use crate::encode::TickEncoder;
 use crate::error::LogError;
-use crate::messages::{BodyStateMsg, CommandMsg, JointCommandsMsg, RobotDescriptionMsg};
+use crate::messages::{CommandMsg, RobotDescriptionMsg};
 use crate::schemas::{
     CHANNELS, MESSAGE_ENCODING, METADATA_CALIBRATION, METADATA_NAME, METADATA_ROBOT_NAME,
     METADATA_SOFTWARE_VERSION, SCHEMA_ENCODING,
 };
-use crate::tf::TfWriter;
 use mcap::records::{MessageHeader, Metadata};
 use quadwalk_core::{Command, RobotConfig, TickOutput};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{self, BufWriter};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -145,9 +145,7 @@ pub struct Recorder {
     channels: [Channel; 5],
     urdf: Option<String>,
     batch: Batch,
-    joints: JointCommandsMsg,
-    body: BodyStateMsg,
-    tf: TfWriter,
+    encoder: TickEncoder,
     /// Recorded time of the open chunk's first message, if a chunk is open.
     chunk_start_ns: Option<u64>,
     chunk_bytes: u64,
@@ -218,7 +216,7 @@ impl Recorder {
                 .add_channel(schema, spec.topic, MESSAGE_ENCODING, &BTreeMap::new())
                 .map_err(mcap_err)?;
         }
-        let tf = TfWriter::new(&config.geometry).map_err(|e| LogError::io(&path, e.into()))?;
+        let encoder = TickEncoder::new(&config.geometry).map_err(|e| LogError::io(&path, e))?;
 
         let flushed = Arc::new(AtomicU64::new(0));
         let (jobs, queue) = sync_channel(options.queue_batches.max(1));
@@ -243,12 +241,7 @@ impl Recorder {
             channels,
             urdf: Some(robot.urdf.to_string()),
             batch: Batch::with_capacity(),
-            joints: JointCommandsMsg {
-                tick: 0,
-                joints: Vec::with_capacity(12),
-            },
-            body: BodyStateMsg::empty(),
-            tf,
+            encoder,
             chunk_start_ns: None,
             chunk_bytes: 0,
             last_tick: None,
@@ -260,21 +253,22 @@ impl Recorder {
     /// `/body_state` and `/tf`. Closes the open chunk first when it spans a flush interval.
     pub fn record_tick(&mut self, time_ns: u64, out: &TickOutput) -> Result<(), LogError> {
         self.before_write(time_ns)?;
-        self.joints.fill(out);
-        self.body.fill(out);
-        self.tf.fill(time_ns, out);
         let Recorder {
             batch,
             channels,
-            joints,
-            body,
-            tf,
+            encoder,
             path,
             ..
         } = self;
-        let mut bytes = serialize(batch, &mut channels[JOINT_COMMANDS], time_ns, joints, path)?;
-        bytes += serialize(batch, &mut channels[BODY_STATE], time_ns, body, path)?;
-        bytes += serialize(batch, &mut channels[TF], time_ns, tf, path)?;
+        let mut bytes = append(batch, &mut channels[JOINT_COMMANDS], time_ns, path, |b| {
+            encoder.joint_commands(b, out)
+        })?;
+        bytes += append(batch, &mut channels[BODY_STATE], time_ns, path, |b| {
+            encoder.body_state(b, out)
+        })?;
+        bytes += append(batch, &mut channels[TF], time_ns, path, |b| {
+            encoder.tf(b, time_ns, out)
+        })?;
         self.chunk_bytes += bytes;
         self.last_tick = Some(out.tick);
         self.ticks += 1;
@@ -450,7 +444,7 @@ impl Drop for Recorder {
     }
 }
 
-/// Serialises `msg` at the end of the batch; returns its size in bytes.
+/// Serialises `msg` with serde at the end of the batch; returns its size in bytes.
 fn serialize<T: Serialize>(
     batch: &mut Batch,
     channel: &mut Channel,
@@ -458,10 +452,23 @@ fn serialize<T: Serialize>(
     msg: &T,
     path: &Path,
 ) -> Result<u64, LogError> {
+    append(batch, channel, time_ns, path, |b| {
+        crate::json::write(b, msg).map_err(io::Error::from)
+    })
+}
+
+/// Appends the message `write` writes to the end of the batch; returns its size in bytes.
+fn append(
+    batch: &mut Batch,
+    channel: &mut Channel,
+    time_ns: u64,
+    path: &Path,
+    write: impl FnOnce(&mut Vec<u8>) -> io::Result<()>,
+) -> Result<u64, LogError> {
     let start = batch.bytes.len();
-    if let Err(e) = crate::json::write(&mut batch.bytes, msg) {
+    if let Err(e) = write(&mut batch.bytes) {
         batch.bytes.truncate(start);
-        return Err(LogError::io(path, e.into()));
+        return Err(LogError::io(path, e));
     }
     let header = MessageHeader {
         channel_id: channel.id,
