@@ -313,18 +313,9 @@ pub fn main() -> i32 {
     let args = match parse(std::env::args_os()) {
         Ok(Some(a)) => a,
         Ok(None) => return 0,
-        Err(f) => {
-            eprintln!("quadwalk-viewer: {}", f.message());
-            return f.code();
-        }
+        Err(f) => return quadwalk_model::cli::exit_code("quadwalk-viewer", Err(f)),
     };
-    match run(&args) {
-        Ok(()) => 0,
-        Err(f) => {
-            eprintln!("quadwalk-viewer: {}", f.message());
-            f.code()
-        }
-    }
+    quadwalk_model::cli::exit_code("quadwalk-viewer", run(&args))
 }
 
 #[cfg(test)]

@@ -151,6 +151,18 @@ pub enum BodyState {
 }
 
 impl BodyState {
+    /// A number per state, 0–5 in declaration order (Home … Stopping).
+    pub const fn kind(self) -> u8 {
+        match self {
+            BodyState::Home => 0,
+            BodyState::Moving => 1,
+            BodyState::Standing => 2,
+            BodyState::Starting => 3,
+            BodyState::Walking => 4,
+            BodyState::Stopping => 5,
+        }
+    }
+
     /// The state's name as used in logs.
     pub fn name(self) -> &'static str {
         match self {

@@ -10,11 +10,7 @@
 //! The one exception is [`telemetry_of_a_walking_body`]: it pins the core's motion as well.
 //! If it alone fails while the core's trajectory snapshot (`tests/data/snapshots/body_walk.txt`)
 //! changed on purpose too, the format is unchanged: update its numbers, not `VERSION`.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    reason = "tests: a failed unwrap is a failed test"
-)]
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a failed unwrap is a failed test
 
 mod common;
 

@@ -41,30 +41,29 @@ fn frame_head(out: &mut Vec<u8>, first: bool, parent: &str, child: &str) -> io::
     Ok(())
 }
 
-/// `foxglove.Vector3`: `{"x":…,"y":…,"z":…}`, rounded to 1e-6.
-fn vector3(out: &mut Vec<u8>, v: &Vector3<f32>) -> io::Result<()> {
-    out.extend_from_slice(b"{\"x\":");
-    micro(out, v.x)?;
-    out.extend_from_slice(b",\"y\":");
-    micro(out, v.y)?;
-    out.extend_from_slice(b",\"z\":");
-    micro(out, v.z)?;
+/// `{"k":…,…}` of `fields`, the values rounded to 1e-6.
+fn micro_object(out: &mut Vec<u8>, fields: &[(&[u8], f32)]) -> io::Result<()> {
+    for (i, (key, value)) in fields.iter().enumerate() {
+        out.extend_from_slice(if i == 0 { b"{\"" } else { b",\"" });
+        out.extend_from_slice(key);
+        out.extend_from_slice(b"\":");
+        micro(out, *value)?;
+    }
     out.push(b'}');
     Ok(())
+}
+
+/// `foxglove.Vector3`: `{"x":…,"y":…,"z":…}`, rounded to 1e-6.
+fn vector3(out: &mut Vec<u8>, v: &Vector3<f32>) -> io::Result<()> {
+    micro_object(out, &[(b"x", v.x), (b"y", v.y), (b"z", v.z)])
 }
 
 /// `,"rotation":{"x":…,"y":…,"z":…,"w":…}}`: a transform's rotation and its end.
 fn rotation_tail(out: &mut Vec<u8>, iso: &Isometry3<f32>) -> io::Result<()> {
     let q = iso.rotation.coords;
-    out.extend_from_slice(b",\"rotation\":{\"x\":");
-    micro(out, q.x)?;
-    out.extend_from_slice(b",\"y\":");
-    micro(out, q.y)?;
-    out.extend_from_slice(b",\"z\":");
-    micro(out, q.z)?;
-    out.extend_from_slice(b",\"w\":");
-    micro(out, q.w)?;
-    out.extend_from_slice(b"}}");
+    out.extend_from_slice(b",\"rotation\":");
+    micro_object(out, &[(b"x", q.x), (b"y", q.y), (b"z", q.z), (b"w", q.w)])?;
+    out.push(b'}');
     Ok(())
 }
 

@@ -46,6 +46,17 @@ pub fn parse<T: clap::Parser>(
     }
 }
 
+/// The exit code of `result`, after printing a failure as `program: message` on stderr.
+pub fn exit_code(program: &str, result: Result<(), Failure>) -> i32 {
+    match result {
+        Ok(()) => 0,
+        Err(f) => {
+            eprintln!("{program}: {}", f.message());
+            f.code()
+        }
+    }
+}
+
 /// clap's message is several lines (the problem, usage, tips): its first paragraph, on one
 /// line, without the `error: ` prefix.
 pub fn one_line(e: &clap::Error) -> String {

@@ -22,7 +22,7 @@
 #![forbid(unsafe_code)]
 
 use quadwalk_core::{
-    Body, BodyState, Clamp, Command, Gait, MAX_DT_S, Mode, Steering, TickOutput, Vector2, Vector3,
+    Body, Clamp, Command, Gait, MAX_DT_S, Mode, Steering, TickOutput, Vector2, Vector3,
 };
 
 /// Length of the scenario, seconds.
@@ -253,17 +253,6 @@ impl Default for Fnv1a64 {
     }
 }
 
-fn state_byte(s: BodyState) -> u8 {
-    match s {
-        BodyState::Home => 0,
-        BodyState::Moving => 1,
-        BodyState::Standing => 2,
-        BodyState::Starting => 3,
-        BodyState::Walking => 4,
-        BodyState::Stopping => 5,
-    }
-}
-
 fn clamp_byte(c: Clamp) -> u8 {
     match c {
         Clamp::None => 0,
@@ -283,7 +272,7 @@ fn write_gait(h: &mut Fnv1a64, g: &Gait) {
 
 /// Feeds one tick's joint-command stream into `h` (see the crate docs for the exact bytes).
 pub fn hash_joints(h: &mut Fnv1a64, out: &TickOutput) {
-    h.write_u8(state_byte(out.state));
+    h.write_u8(out.state.kind());
     write_gait(h, &out.gait);
     h.write_u8(u8::from(out.error.is_some()));
     for leg in &out.joints {

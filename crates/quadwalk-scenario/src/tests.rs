@@ -35,7 +35,7 @@ fn host_run() -> (Summary, [bool; 6], [bool; 7]) {
     let mut states = [false; 6];
     let mut gaits = [false; 7];
     let summary = run(&mut body, DEFAULT_RATE_HZ, |_, out| {
-        states[state_byte(out.state) as usize] = true;
+        states[usize::from(out.state.kind())] = true;
         let g = Gait::NAMED.iter().position(|g| *g == out.gait).unwrap_or(6);
         gaits[g] = true;
         for j in out.joints.iter().flatten() {

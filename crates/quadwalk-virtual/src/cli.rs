@@ -104,10 +104,7 @@ pub fn main() -> i32 {
     let args = match parse(std::env::args_os()) {
         Ok(Some(a)) => a,
         Ok(None) => return 0,
-        Err(f) => {
-            eprintln!("quadwalk-virtual: {}", f.message());
-            return f.code();
-        }
+        Err(f) => return quadwalk_model::cli::exit_code("quadwalk-virtual", Err(f)),
     };
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -117,13 +114,7 @@ pub fn main() -> i32 {
             return 1;
         }
     }
-    match run(&args, &stop) {
-        Ok(()) => 0,
-        Err(f) => {
-            eprintln!("quadwalk-virtual: {}", f.message());
-            f.code()
-        }
-    }
+    quadwalk_model::cli::exit_code("quadwalk-virtual", run(&args, &stop))
 }
 
 #[cfg(test)]

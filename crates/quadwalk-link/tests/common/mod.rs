@@ -141,14 +141,7 @@ pub fn mode_kind(m: Mode) -> usize {
 
 pub const BODY_STATES: usize = 6;
 pub fn body_state_kind(s: BodyState) -> usize {
-    match s {
-        BodyState::Home => 0,
-        BodyState::Moving => 1,
-        BodyState::Standing => 2,
-        BodyState::Starting => 3,
-        BodyState::Walking => 4,
-        BodyState::Stopping => 5,
-    }
+    usize::from(s.kind())
 }
 
 pub const ACTIONS: usize = 2;

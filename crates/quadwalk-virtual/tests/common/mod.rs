@@ -2,7 +2,7 @@
 //! link frames and collects the robot's reports on a reader thread.
 #![allow(dead_code)] // each test file uses its own part
 
-use quadwalk_core::{Command, Mode, RobotConfig, Steering};
+use quadwalk_core::{Command, Mode, RobotConfig};
 use quadwalk_link::{Decoder, HostMessage, MAX_FRAME, Report, Request, Telemetry, encode};
 use quadwalk_robot::Settings;
 use quadwalk_virtual::Endpoint;
