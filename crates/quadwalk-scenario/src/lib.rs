@@ -11,8 +11,9 @@
 //! times' conversion to ticks (both exact IEEE operations, identical on every target).
 //!
 //! ## What is hashed
-//! Per tick, in this order, little-endian: the [`BodyState`] as one byte, the [`Gait`] as one
-//! byte (plus its four offsets' bits for a custom gait), one byte for "this tick's command was
+//! Per tick, in this order, little-endian: the
+//! [`BodyState::kind`](quadwalk_core::BodyState::kind) byte, the [`Gait::kind`] byte (plus
+//! the four offsets' bits for a custom gait), one byte for "this tick's command was
 //! rejected", then for each joint in `[leg][joint]` order its `pulse_ticks` (`u16`), the
 //! `to_bits()` of its `angle_rad` and `servo_deg` (`u32` each) and its clamp as one byte. The
 //! [`Summary::detail_hash`] covers the rest of the [`TickOutput`] that is not derived from the
