@@ -131,7 +131,13 @@ pub fn run(source: Source, options: WindowOptions) -> Result<Option<String>, Str
         dragging: None,
         gpu_name: String::new(),
         #[cfg(feature = "gamepad")]
-        gamepad: gilrs::Gilrs::new().ok(),
+        gamepad: match gilrs::Gilrs::new() {
+            Ok(g) => Some(g),
+            Err(e) => {
+                eprintln!("quadwalk-viewer: no gamepad input ({e})");
+                None
+            }
+        },
         report: None,
         hud_visible: true,
         hud_drawn: None,

@@ -44,7 +44,7 @@ pub struct Stage {
 pub const STAGES: &[Stage] = &[
     Stage {
         name: "setup",
-        title: "setup: Rust target thumbv7em-none-eabihf, rustfmt, clippy",
+        title: "setup: Rust target thumbv7em-none-eabihf, rustfmt, clippy; libudev-dev and pkg-config (the viewer's gamepad)",
         run: setup,
     },
     Stage {
@@ -106,7 +106,9 @@ pub const STAGES: &[Stage] = &[
 
 fn setup(ctx: &Ctx) -> Result<(), Error> {
     setup::ensure_rust_target(ctx, THUMB_TARGET)?;
-    setup::ensure_rust_components(ctx, RUST_COMPONENTS)
+    setup::ensure_rust_components(ctx, RUST_COMPONENTS)?;
+    // gilrs (the viewer's default gamepad feature) links libudev, found with pkg-config.
+    setup::ensure_apt(&["pkg-config", "libudev-dev"])
 }
 
 fn fmt(ctx: &Ctx) -> Result<(), Error> {
