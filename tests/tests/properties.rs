@@ -726,14 +726,19 @@ fn frac(x: f32) -> f32 {
 /// discontinuity (a foot target snapping to a new place) moves centimetres in one tick.
 const MAX_JUMP_M: f32 = 0.008;
 
-/// The fastest continuous motion of a foot target the design makes, m/s: the compensation
-/// crossing above (about 2 m/s at its peak) and the swing's Bézier at the top cadence.
-const MAX_CONTINUOUS_MPS: f32 = 2.5;
+/// The fastest continuous motion of a foot target `config` makes, m/s: the compensation
+/// crossing above (about 2 m/s at its peak), or a swing at the top cadence — the stride in
+/// (1 − stance fraction) of a cycle, its Bézier peaking at up to about three times that mean.
+fn max_continuous_mps(config: &RobotConfig) -> f32 {
+    let gait = &config.gait;
+    let swing_s = (1.0 - gait.stance_fraction) * gait.stride_m / gait.max_speed_mps;
+    (3.0 * gait.stride_m / swing_s).max(2.5)
+}
 
 /// Runs `segments` (command, seconds) from standing at dt = 1 ms and at dt = 0.5 ms and checks
 /// that no foot target, in the footprint or the body frame, moves by more than [`MAX_JUMP_M`]
 /// in a 1 ms tick, and that halving the tick halves the largest move (within 20 %, +0.1 mm) or
-/// leaves it within [`MAX_CONTINUOUS_MPS`]: continuous motion scales with dt, a jump does not. Returns the (state, gait) pairs seen.
+/// leaves it within [`max_continuous_mps`]: continuous motion scales with dt, a jump does not. Returns the (state, gait) pairs seen.
 fn check_no_jumps(
     config: RobotConfig,
     segments: &[(Command, f32)],
@@ -750,7 +755,7 @@ fn check_no_jumps(
     // compensation crossing) that the coarse one did not. A move within the design's fastest
     // continuous motion is therefore no jump either.
     prop_assert!(
-        fine <= 0.6 * coarse + 1e-4 || fine <= MAX_CONTINUOUS_MPS * 0.0005,
+        fine <= 0.6 * coarse + 1e-4 || fine <= max_continuous_mps(&config) * 0.0005,
         "halving the tick did not halve the largest move ({:.3} mm at 1 ms: {}; {:.3} mm at \
          0.5 ms: {})",
         coarse * 1000.0,
