@@ -268,6 +268,8 @@ pub struct RemoteSummary {
 
 /// How far ahead of its step a scheduled command is sent.
 const LEAD: Duration = Duration::from_millis(500);
+/// A scripted run gives up when the robot sends no telemetry for this long.
+const STALL: Duration = Duration::from_secs(3);
 
 /// Plays `script` on the robot at `port` and logs the robot's ticks to `mcap` (see the module
 /// docs). The robot must be at the script's control rate and have the same robot description
@@ -312,9 +314,17 @@ pub fn run_script(
     let mut logged = 0u64;
     let mut next_expected = first_step;
     let mut last_ping = Instant::now();
+    let mut last_telemetry = Instant::now();
     let mut failure: Option<String> = None;
     while logged < planned && failure.is_none() {
         if stop.load(Ordering::Relaxed) {
+            break;
+        }
+        if last_telemetry.elapsed() > STALL {
+            failure = Some(format!(
+                "no telemetry from the robot for {} s",
+                STALL.as_secs()
+            ));
             break;
         }
         let now_step = session.telemetry().map_or(ready.step, |t| t.step);
@@ -345,6 +355,7 @@ pub fn run_script(
             LinkEvent::Report(Report::Telemetry(t)) => {
                 session.telemetry = Some(t);
                 session.last = t.tick;
+                last_telemetry = Instant::now();
                 if t.step < first_step {
                     continue;
                 }
