@@ -13,7 +13,7 @@ use crate::replay::Player;
 use crate::scene::{self, BodyView, SceneOptions, Trails, color};
 use crate::sim::Sim;
 use crate::telemetry::History;
-use quadwalk_core::{Command, TickOutput};
+use quadwalk_core::TickOutput;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -155,13 +155,7 @@ pub fn run(source: Source, options: WindowOptions) -> Result<Option<String>, Str
         .map_err(|e| format!("window event loop failed: {e}"))?;
     if let Source::Robot { session, .. } = &mut app.source {
         // Leave the robot standing rather than walking until its watchdog bites.
-        session.send(quadwalk_link::Request::Command {
-            command: Command {
-                gait: session.acked().gait,
-                ..Command::STAND
-            },
-            at_step: None,
-        });
+        session.stand();
         std::thread::sleep(Duration::from_millis(50));
     }
     if let Source::Live { log, .. } | Source::Robot { log, .. } = &mut app.source {

@@ -135,17 +135,44 @@ impl RobotSession {
         }
     }
 
+    /// Takes one event into the health and the latest telemetry.
+    fn observe(&mut self, event: &LinkEvent, now: Instant) {
+        self.health.note(event, now, self.link.host_time_us());
+        match event {
+            LinkEvent::Report(Report::Telemetry(t)) => {
+                self.last = t.tick;
+                self.telemetry = Some(*t);
+            }
+            LinkEvent::Disconnected(_) => self.telemetry = None,
+            _ => {}
+        }
+    }
+
+    /// Sends a stand command: the motion inputs zero, gait and posture as the robot runs them.
+    pub fn stand(&mut self) {
+        let acked = self.acked;
+        let command = Command {
+            mode: quadwalk_core::Mode::Stand,
+            steering: quadwalk_core::Steering {
+                forward: 0.0,
+                left: 0.0,
+                turn: 0.0,
+                ..acked.steering
+            },
+            ..acked
+        };
+        self.link.send(Request::Command {
+            command,
+            at_step: None,
+        });
+    }
+
     /// Handles every event that came in.
     pub fn drain(&mut self, now: Instant, mut on_telemetry: impl FnMut(&Telemetry, &Command)) {
-        let host_time_us = self.link.host_time_us();
         for event in self.link.poll() {
-            self.health.note(&event, now, host_time_us);
+            self.observe(&event, now);
             match event {
-                LinkEvent::Report(Report::Telemetry(t)) => {
-                    self.last = t.tick;
-                    self.telemetry = Some(t);
-                    on_telemetry(&t, &self.acked);
-                }
+                LinkEvent::Report(Report::Telemetry(t)) => on_telemetry(&t, &self.acked),
                 LinkEvent::Report(Report::Ack { seq, .. }) => {
                     if let Some(i) = self.pending.iter().position(|(s, _)| *s == seq) {
                         self.acked = self.pending[i].1;
@@ -163,10 +190,7 @@ impl RobotSession {
                     self.sent = None;
                     self.note(format!("connected to {}", self.link.port()));
                 }
-                LinkEvent::Disconnected(e) => {
-                    self.telemetry = None;
-                    self.note(format!("disconnected: {e}"));
-                }
+                LinkEvent::Disconnected(e) => self.note(format!("disconnected: {e}")),
                 LinkEvent::Report(Report::Pong { .. }) | LinkEvent::Rejected(_) => {}
             }
         }
@@ -215,36 +239,16 @@ impl RobotSession {
         }
     }
 
-    /// Handles events for `duration`, pinging as due (the watchdog stays fed).
+    /// Handles events for `duration`, then pings if one is due (the watchdog stays fed).
     fn pump_for(&mut self, duration: Duration) {
         let until = Instant::now() + duration;
-        let mut events = Vec::new();
         while let Some(left) = until.checked_duration_since(Instant::now()) {
-            match self.link.wait(left) {
-                Some(e) => events.push(e),
-                None => break,
-            }
-            if events.len() > 256 {
+            let Some(event) = self.link.wait(left) else {
                 break;
-            }
+            };
+            self.observe(&event, Instant::now());
         }
-        self.requeue(events);
-    }
-
-    fn requeue(&mut self, events: Vec<LinkEvent>) {
         let now = Instant::now();
-        let host_time_us = self.link.host_time_us();
-        for event in events {
-            self.health.note(&event, now, host_time_us);
-            match event {
-                LinkEvent::Report(Report::Telemetry(t)) => {
-                    self.last = t.tick;
-                    self.telemetry = Some(t);
-                }
-                LinkEvent::Disconnected(_) => self.telemetry = None,
-                _ => {}
-            }
-        }
         if self
             .last_ping
             .is_none_or(|t| now.duration_since(t) >= PING_INTERVAL / 5)
@@ -348,13 +352,9 @@ pub fn run_script(
         let Some(event) = session.link.wait(Duration::from_millis(50)) else {
             continue;
         };
-        session
-            .health
-            .note(&event, Instant::now(), session.link.host_time_us());
+        session.observe(&event, Instant::now());
         match event {
             LinkEvent::Report(Report::Telemetry(t)) => {
-                session.telemetry = Some(t);
-                session.last = t.tick;
                 last_telemetry = Instant::now();
                 if t.step < first_step {
                     continue;
@@ -419,22 +419,7 @@ pub fn run_script(
         }
     }
     // Whatever happened, leave the robot standing.
-    let stand = Command {
-        mode: quadwalk_core::Mode::Stand,
-        ..*session.acked()
-    };
-    session.send(Request::Command {
-        command: Command {
-            steering: quadwalk_core::Steering {
-                forward: 0.0,
-                left: 0.0,
-                turn: 0.0,
-                ..stand.steering
-            },
-            ..stand
-        },
-        at_step: None,
-    });
+    session.stand();
     session.pump_for(Duration::from_millis(50));
     log.finish().map_err(|e| e.to_string())?;
     if let Some(f) = failure {
