@@ -56,6 +56,9 @@ fn start_xvfb() -> (Reaper, String) {
             "1280x800x24",
             "-nolisten",
             "tcp",
+            // Without it the server resets when its last client (the xdotool probe below)
+            // leaves, and a window opened during the reset fails to connect.
+            "-noreset",
         ])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
