@@ -81,7 +81,7 @@ pub fn options(args: &Args) -> Result<Options, Failure> {
     })
 }
 
-/// Runs the virtual robot until `stop` is set (Ctrl-C) or it fails.
+/// Runs the virtual robot until `stop` is set (Ctrl-C, SIGTERM, SIGHUP) or it fails.
 pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), Failure> {
     let options = options(args)?;
     let robot = VirtualRobot::spawn(options).map_err(|e| match e {
@@ -99,7 +99,7 @@ pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), Failure> {
         .map_err(|e| Failure::Runtime(e.to_string()))
 }
 
-/// The program: parse, run until Ctrl-C, and the exit code.
+/// The program: parse, run until Ctrl-C or SIGTERM (or SIGHUP), and the exit code.
 pub fn main() -> i32 {
     let args = match parse(std::env::args_os()) {
         Ok(Some(a)) => a,
@@ -110,7 +110,7 @@ pub fn main() -> i32 {
     {
         let stop = Arc::clone(&stop);
         if let Err(e) = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed)) {
-            eprintln!("quadwalk-virtual: cannot handle Ctrl-C: {e}");
+            eprintln!("quadwalk-virtual: cannot handle Ctrl-C and SIGTERM: {e}");
             return 1;
         }
     }

@@ -1,5 +1,5 @@
 //! The `quadwalk-virtual` program: one line and exit code 2 for bad flags; the port line on
-//! start; a clean exit on Ctrl-C (SIGINT), its symlink removed.
+//! start; a clean exit on Ctrl-C (SIGINT) and on SIGTERM, its symlink removed.
 // The fixtures are test code too: a failing unwrap is a failing test.
 #![allow(clippy::unwrap_used)]
 
@@ -34,6 +34,17 @@ fn bad_flags_print_one_line_naming_the_flag_and_exit_2() {
 
 #[test]
 fn it_prints_its_port_serves_it_and_exits_cleanly_on_ctrl_c() {
+    serve_then_stop_with(Signal::SIGINT);
+}
+
+#[test]
+fn sigterm_stops_it_as_cleanly_as_ctrl_c() {
+    serve_then_stop_with(Signal::SIGTERM);
+}
+
+/// Starts the program with a `--link` symlink, pings it there, sends `signal`: it must exit
+/// with 0 and remove the symlink.
+fn serve_then_stop_with(signal: Signal) {
     let dir = tempfile::tempdir().unwrap();
     let link = dir.path().join("robot");
     let mut child = Command::new(BIN)
@@ -68,15 +79,18 @@ fn it_prints_its_port_serves_it_and_exits_cleanly_on_ctrl_c() {
         }
     ));
 
-    kill(Pid::from_raw(child.id() as i32), Signal::SIGINT).unwrap();
+    kill(Pid::from_raw(child.id() as i32), signal).unwrap();
     let deadline = Instant::now() + Duration::from_secs(10);
     let status = loop {
         if let Some(status) = child.try_wait().unwrap() {
             break status;
         }
-        assert!(Instant::now() < deadline, "still running after SIGINT");
+        assert!(Instant::now() < deadline, "still running after {signal}");
         std::thread::sleep(Duration::from_millis(20));
     };
-    assert_eq!(status.code(), Some(0));
-    assert!(!link.exists(), "the symlink is removed");
+    assert_eq!(status.code(), Some(0), "after {signal}");
+    assert!(
+        std::fs::symlink_metadata(&link).is_err(),
+        "the symlink is removed after {signal}"
+    );
 }
