@@ -182,7 +182,7 @@ impl Drop for LogSession {
 /// One replayed tick.
 #[derive(Clone, Debug)]
 pub struct ReplayFrame {
-    /// Log time, seconds from the log's first tick.
+    /// Log time, seconds: the clock the run showed (a host run's tick `k` at `k / rate`).
     pub time_s: f64,
     /// The tick, rebuilt (see the module docs).
     pub out: TickOutput,
@@ -319,7 +319,6 @@ pub fn load_replay(path: &Path, fallback: &RobotConfig) -> Result<Replay, String
     let mut frames = Vec::new();
     let mut next_command = 0;
     let mut command = Command::STAND;
-    let mut t0 = None;
     for record in reader.ticks() {
         let record = record.map_err(|e| e.to_string())?;
         while next_command < commands.len() && commands[next_command].0 <= record.time_ns {
@@ -328,9 +327,8 @@ pub fn load_replay(path: &Path, fallback: &RobotConfig) -> Result<Replay, String
         }
         let out = tick_from_record(&config, &record, &command)
             .map_err(|e| format!("{}: {e}", path.display()))?;
-        let start = *t0.get_or_insert(record.time_ns);
         frames.push(ReplayFrame {
-            time_s: record.time_ns.saturating_sub(start) as f64 * 1e-9,
+            time_s: record.time_ns as f64 / 1e9,
             out,
         });
     }

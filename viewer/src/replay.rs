@@ -1,5 +1,9 @@
 //! The replay player: a log's ticks on a clock that can pause, seek and run at any speed. Pure:
 //! the window passes wall time and keys.
+//!
+//! The clock is the log's own time, the time the run showed beside each tick (a host run's tick
+//! `k` at `k / rate`, a robot's at its clock): a replay at time `t` shows the tick the window, a
+//! headless run or the robot showed at `t`, not the one after it.
 
 use crate::input::Key;
 use crate::logio::ReplayFrame;
@@ -62,7 +66,12 @@ impl Player {
         self.time_s
     }
 
-    /// The log's length, seconds.
+    /// The log's first tick's time, seconds: where the clock starts and a restart goes.
+    pub fn start_s(&self) -> f64 {
+        self.frames.first().map_or(0.0, |f| f.time_s)
+    }
+
+    /// The log's end, seconds: its last tick's time (a host run's duration).
     pub fn duration_s(&self) -> f64 {
         self.frames.last().map_or(0.0, |f| f.time_s)
     }
@@ -72,10 +81,10 @@ impl Player {
         self.index + 1 >= self.frames.len()
     }
 
-    /// Moves the clock to `t_s` (clamped to the log).
+    /// Moves the clock to `t_s` (clamped to the log: 0 is its first tick).
     pub fn seek(&mut self, t_s: f64) {
         let t = if t_s.is_finite() { t_s } else { 0.0 };
-        self.time_s = t.clamp(0.0, self.duration_s());
+        self.time_s = t.clamp(self.start_s(), self.duration_s());
         self.index = self.index_at(self.time_s);
         self.jumped = true;
     }
@@ -130,12 +139,16 @@ mod tests {
     use super::*;
     use quadwalk_core::{Body, Command, RobotConfig};
 
+    /// `n` ticks at 100 Hz as a host run logs them: tick `k` at `k / 100` s.
     fn frames(n: usize) -> Vec<ReplayFrame> {
         let mut body = Body::new(RobotConfig::SEED).unwrap();
         (0..n)
-            .map(|i| ReplayFrame {
-                time_s: i as f64 * 0.01,
-                out: body.tick(0.01, &Command::STAND),
+            .map(|_| {
+                let out = body.tick(0.01, &Command::STAND);
+                ReplayFrame {
+                    time_s: out.tick as f64 / 100.0,
+                    out,
+                }
             })
             .collect()
     }
@@ -152,7 +165,7 @@ mod tests {
         assert_eq!(p.current().out.tick, 51);
         p.advance(10.0);
         assert!(p.at_end());
-        assert_eq!(p.time_s(), 2.0);
+        assert_eq!(p.time_s(), 2.01);
     }
 
     #[test]
@@ -165,17 +178,18 @@ mod tests {
         p.key(Key::Up);
         assert_eq!(p.speed, 2.0);
         p.advance(0.25);
-        assert!((p.time_s() - 0.5).abs() < 1e-9);
+        assert!((p.time_s() - 0.51).abs() < 1e-9);
         p.key(Key::Right);
         let s = p.advance(0.0);
         assert!(s.reset);
-        assert_eq!(p.current().time_s, 1.5);
+        assert!((p.current().time_s - 1.51).abs() < 1e-9);
+        assert_eq!(p.current().out.tick, 151);
         assert_eq!(s.frames.end, 151);
         p.key(Key::H);
         p.advance(0.0);
-        assert_eq!(p.time_s(), 0.0);
+        assert_eq!(p.time_s(), 0.01, "restart: the first tick");
         p.seek(f64::NAN);
-        assert_eq!(p.time_s(), 0.0);
+        assert_eq!(p.time_s(), 0.01);
         p.seek(99.0);
         assert!(p.at_end());
         for _ in 0..20 {
@@ -183,6 +197,61 @@ mod tests {
         }
         assert_eq!(p.speed, SPEED_RANGE.0);
         assert!(!p.key(Key::W));
+    }
+
+    /// A headless script run's log, replayed: at every time the window and the headless run
+    /// show (`Sim::time_s`, tick `k` at `k / rate`), the player shows the same tick.
+    #[test]
+    fn a_replayed_log_shows_each_tick_at_the_time_the_run_showed_it() {
+        use crate::{headless, logio, script, sim::Sim};
+        let text = "duration = 0.5\nrate = 50\n[[command]]\nt = 0.0\n\
+                    steer = { speed = 0.2, forward = 1.0 }\n";
+        let script = script::parse(text, "s.toml", &RobotConfig::SEED).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let mcap = dir.path().join("run.mcap");
+        let robot = logio::LogRobot {
+            name: "seed".into(),
+            urdf: String::new(),
+            calibration: String::new(),
+        };
+        let stop = std::sync::atomic::AtomicBool::new(false);
+        let summary = headless::run(&headless::HeadlessRun {
+            script: &script,
+            script_name: "s.toml".into(),
+            rate_hz: 50,
+            mcap: &mcap,
+            robot: &robot,
+            screenshot: None,
+            no_hud: true,
+            stop: &stop,
+        })
+        .unwrap();
+        assert_eq!(summary.ticks, 25);
+        let replay = logio::load_replay(&mcap, &RobotConfig::SEED).unwrap();
+        let mut player = Player::new(replay.frames).unwrap();
+
+        // The run as the window shows it: each tick with the time beside it.
+        let mut sim = Sim::new(RobotConfig::SEED, 50).unwrap();
+        let mut shown = Vec::new();
+        for i in 0..summary.ticks {
+            let out = *sim.step(&script.command_at(i as f64 / 50.0));
+            shown.push((sim.time_s(), out.tick));
+        }
+        assert_eq!(shown[0], (0.02, 1));
+        assert_eq!(player.current().out.tick, 1, "it opens on the first tick");
+        assert_eq!(player.time_s(), 0.02, "at the first tick's time");
+        for &(t, tick) in &shown {
+            player.seek(t);
+            assert_eq!(player.current().out.tick, tick, "at {t} s");
+            assert_eq!(player.time_s(), t);
+        }
+        assert_eq!(player.duration_s(), 0.5, "the script's duration");
+        // Played from the start, a tick's period of wall time moves on by one tick.
+        player.seek(0.0);
+        assert_eq!(player.current().out.tick, 1);
+        player.advance(0.0);
+        player.advance(0.02);
+        assert_eq!((player.time_s(), player.current().out.tick), shown[1]);
     }
 
     #[test]
