@@ -147,6 +147,35 @@ impl Cmd {
             .map_err(|e| self.spawn_error(e))
     }
 
+    /// Runs the command without echo, its output discarded: whether it started and exited 0.
+    /// For a yes/no question to the system that the user need not see (`pkg-config --exists`).
+    pub fn succeeds_quietly(&self) -> bool {
+        self.command()
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|status| status.success())
+    }
+
+    /// Hands this process over to the command, stdin included: on Unix it `exec`s, so the
+    /// command's exit status and signals (Ctrl-C, SIGTERM) are the caller's own; elsewhere it runs
+    /// the command and exits with its status. Returns only when the command could not start.
+    pub fn exec(&self) -> Error {
+        let mut command = self.command();
+        command.stdin(Stdio::inherit());
+        #[cfg(unix)]
+        let error = {
+            use std::os::unix::process::CommandExt;
+            command.exec()
+        };
+        #[cfg(not(unix))]
+        let error = match command.status() {
+            Ok(status) => process::exit(status.code().unwrap_or(1)),
+            Err(e) => e,
+        };
+        self.spawn_error(error)
+    }
+
     /// [`Cmd::probe`], then its stdout as text, failing unless it exits 0.
     pub fn probe_stdout(&self) -> Result<String, Error> {
         let out = self.probe()?;
@@ -219,5 +248,14 @@ mod tests {
         assert!(Cmd::new("sh").args(["-c", "exit 0"]).run().is_ok());
         let out = Cmd::new("sh").args(["-c", "echo hi; exit 1"]).probe();
         assert!(matches!(&out, Ok(o) if o.stdout == b"hi\n" && !o.status.success()));
+        assert!(
+            Cmd::new("sh")
+                .args(["-c", "echo hi; exit 0"])
+                .succeeds_quietly()
+        );
+        assert!(!Cmd::new("sh").args(["-c", "exit 1"]).succeeds_quietly());
+        assert!(!Cmd::new("xtask-no-such-program-here").succeeds_quietly());
+        let error = Cmd::new("xtask-no-such-program-here").exec();
+        assert!(error.is_not_found(), "{error}");
     }
 }

@@ -1,13 +1,17 @@
 //! `cargo xtask`: quadwalk's one test command and other project chores.
 //!
 //! `cargo xtask test` runs, in order, every check CI runs (see [`stages::STAGES`]); CI's `.ci/run`
-//! calls exactly that. `cargo xtask bench` runs the core's criterion benchmarks.
+//! calls exactly that. `cargo xtask bench` runs the core's criterion benchmarks. `cargo xtask
+//! viewer ARGS` (the `cargo viewer` alias) builds and runs the viewer with the gamepad when the
+//! system can build it (see [`viewer`]).
 //!
 //! The crate is std only and has no dependencies, so it builds in a second or two. Layout:
 //! - `main.rs`: argument parsing, usage and exit codes;
 //! - `stages.rs`: the stage list and the runner that times them and stops at the first failure;
 //! - `setup.rs`: installing what the stages need (Rust target and components, Debian packages,
 //!   a Python venv);
+//! - `viewer.rs`: `cargo viewer` and `check-viewer`: the viewer's features chosen by what the
+//!   system has;
 //! - `cmd.rs`: running child commands (echoed, output streamed through) and the error type.
 //!
 //! Adding a check is one function in `stages.rs` plus one line in `STAGES`.
@@ -15,6 +19,7 @@
 mod cmd;
 mod setup;
 mod stages;
+mod viewer;
 
 use std::ffi::OsString;
 use std::fmt;
@@ -35,6 +40,10 @@ enum Command {
     Test,
     /// `cargo xtask bench [-- ARGS]`: `cargo bench -p quadwalk-core [-- ARGS]`.
     Bench { args: Vec<String> },
+    /// `cargo xtask viewer [--] [ARGS]` (`cargo viewer`): the release viewer run with ARGS.
+    Viewer { args: Vec<String> },
+    /// `cargo xtask check-viewer`: `cargo check` of the viewer as `viewer` would build it.
+    CheckViewer,
     /// `cargo xtask help`, `--help`, `-h`.
     Help,
 }
@@ -118,6 +127,20 @@ fn parse(args: &[String]) -> Result<Command, CliError> {
                 args: forwarded.to_vec(),
             })
         }
+        // Everything after `viewer` is the viewer's, `--help` included.
+        "viewer" => Ok(Command::Viewer {
+            args: rest
+                .strip_prefix(&["--".to_string()])
+                .unwrap_or(rest)
+                .to_vec(),
+        }),
+        "check-viewer" => {
+            if rest.iter().any(|a| a == "-h" || a == "--help") {
+                return Ok(Command::Help);
+            }
+            no_args("check-viewer", rest)?;
+            Ok(Command::CheckViewer)
+        }
         other => Err(CliError::UnknownCommand(other.to_string())),
     }
 }
@@ -133,6 +156,9 @@ fn usage() -> String {
          COMMANDS:\n    \
              test              run every check CI runs, in order, stopping at the first failure\n    \
              bench [-- ARGS]   run the core's criterion benchmarks (cargo bench -p quadwalk-core)\n    \
+             viewer [ARGS]     build and run the viewer (release) with ARGS, with the gamepad when\n                      \
+                               pkg-config finds libudev (`cargo viewer` is this)\n    \
+             check-viewer      cargo check the viewer with the features `viewer` would choose\n    \
              help              print this message\n\
          \n\
          STAGES of `cargo xtask test`:\n",
@@ -164,6 +190,14 @@ fn run(command: Command) -> Result<(), String> {
         Command::Bench { args } => {
             let ctx = Ctx::from_env().map_err(|e| format!("xtask: {e}"))?;
             bench(&ctx, &args).map_err(|e| format!("xtask bench: {e}"))
+        }
+        Command::Viewer { args } => {
+            let ctx = Ctx::from_env().map_err(|e| format!("xtask: {e}"))?;
+            Err(format!("xtask viewer: {}", viewer::run(&ctx, &args)))
+        }
+        Command::CheckViewer => {
+            let ctx = Ctx::from_env().map_err(|e| format!("xtask: {e}"))?;
+            viewer::check(&ctx).map_err(|e| format!("xtask check-viewer: {e}"))
         }
     }
 }
@@ -228,7 +262,34 @@ mod tests {
             }),
         );
         check("bench --", Ok(Command::Bench { args: vec![] }));
-        for help in ["help", "--help", "-h", "test --help", "test -h", "bench -h"] {
+        check("viewer", Ok(Command::Viewer { args: vec![] }));
+        for line in [
+            "viewer --replay a.mcap --no-hud",
+            "viewer -- --replay a.mcap --no-hud",
+        ] {
+            check(
+                line,
+                Ok(Command::Viewer {
+                    args: args("--replay a.mcap --no-hud"),
+                }),
+            );
+        }
+        check(
+            "viewer --help",
+            Ok(Command::Viewer {
+                args: args("--help"),
+            }),
+        );
+        check("check-viewer", Ok(Command::CheckViewer));
+        for help in [
+            "help",
+            "--help",
+            "-h",
+            "test --help",
+            "test -h",
+            "bench -h",
+            "check-viewer -h",
+        ] {
             check(help, Ok(Command::Help));
         }
     }
@@ -266,7 +327,14 @@ mod tests {
 
     #[test]
     fn usage_errors_exit_2_and_print_one_line() {
-        for line in ["", "tset", "test --nope", "test extra", "bench nope"] {
+        for line in [
+            "",
+            "tset",
+            "test --nope",
+            "test extra",
+            "bench nope",
+            "check-viewer --release",
+        ] {
             let a = args(line);
             let Err(e) = parse(&a) else {
                 panic!("`{line}` should not parse");
@@ -292,7 +360,7 @@ mod tests {
     #[test]
     fn usage_lists_every_subcommand_and_stage() {
         let u = usage();
-        for word in ["test", "bench", "help"] {
+        for word in ["test", "bench", "viewer [ARGS]", "check-viewer", "help"] {
             assert!(u.contains(word), "{word} missing from usage");
         }
         for stage in stages::STAGES {

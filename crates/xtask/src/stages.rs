@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use crate::cmd::{Cmd, Error};
-use crate::setup;
+use crate::{setup, viewer};
 
 /// The Teensy 4.x target.
 pub const THUMB_TARGET: &str = "thumbv7em-none-eabihf";
@@ -54,8 +54,13 @@ pub const STAGES: &[Stage] = &[
     },
     Stage {
         name: "clippy",
-        title: "cargo clippy --workspace --all-targets -- -D warnings",
+        title: "cargo clippy --workspace --all-targets --all-features -- -D warnings",
         run: clippy,
+    },
+    Stage {
+        name: "fresh",
+        title: "viewer built as `cargo viewer` builds it, pkg-config hidden (PKG_CONFIG=/bin/false): builds, one-line gamepad hint",
+        run: fresh,
     },
     Stage {
         name: "test",
@@ -121,11 +126,51 @@ fn clippy(ctx: &Ctx) -> Result<(), Error> {
             "clippy",
             "--workspace",
             "--all-targets",
+            // The viewer's `gamepad` is not a default feature: lint it too.
+            "--all-features",
             "--",
             "-D",
             "warnings",
         ])
         .run()
+}
+
+/// A machine with nothing but Rust, as far as the viewer's build can tell: `PKG_CONFIG=/bin/false`
+/// (which the build scripts' `pkg-config` crate and `cargo viewer` obey) makes every pkg-config
+/// look-up fail. `cargo xtask check-viewer` (the choice `cargo viewer` makes, then `cargo check`,
+/// which runs the same build scripts) must build the viewer and print the gamepad hint once.
+fn fresh(ctx: &Ctx) -> Result<(), Error> {
+    let exe = std::env::current_exe()
+        .map_err(|e| Error::Msg(format!("cannot find the running xtask: {e}")))?;
+    let out = Cmd::new(exe)
+        .label("cargo xtask")
+        .dir(&ctx.root)
+        .env("PKG_CONFIG", "/bin/false")
+        .arg("check-viewer")
+        .probe()?;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    eprint!("{}{stderr}", String::from_utf8_lossy(&out.stdout));
+    fresh_verdict(out.status.success(), &stderr)
+}
+
+/// The `fresh` stage's judgement of `check-viewer`'s exit and stderr.
+fn fresh_verdict(built: bool, stderr: &str) -> Result<(), Error> {
+    let hints = stderr
+        .lines()
+        .filter(|line| line.trim() == viewer::GAMEPAD_HINT)
+        .count();
+    if !built {
+        Err(Error::Msg(
+            "the viewer does not build without pkg-config (its output is above)".into(),
+        ))
+    } else if hints != 1 {
+        Err(Error::Msg(format!(
+            "built, but printed the gamepad hint {hints} times instead of once: {:?}",
+            viewer::GAMEPAD_HINT
+        )))
+    } else {
+        Ok(())
+    }
 }
 
 fn test(ctx: &Ctx) -> Result<(), Error> {
@@ -295,7 +340,12 @@ impl Ctx {
 
     /// `cargo`, run in the workspace root.
     pub fn cargo(&self) -> Cmd {
-        let cmd = Cmd::new(&self.cargo).label("cargo").dir(&self.root);
+        self.cargo_in_cwd().dir(&self.root)
+    }
+
+    /// `cargo`, run in this process's working directory.
+    pub fn cargo_in_cwd(&self) -> Cmd {
+        let cmd = Cmd::new(&self.cargo).label("cargo");
         if self.pass_target_dir {
             cmd.env("CARGO_TARGET_DIR", &self.target_dir)
         } else {
@@ -430,8 +480,8 @@ mod tests {
         assert_eq!(
             names,
             [
-                "setup", "fmt", "clippy", "test", "no_std", "urdf", "log", "render", "window",
-                "firmware", "m7", "doc"
+                "setup", "fmt", "clippy", "fresh", "test", "no_std", "urdf", "log", "render",
+                "window", "firmware", "m7", "doc"
             ],
             "update the README and the brief of `cargo xtask test` too"
         );
@@ -446,6 +496,22 @@ mod tests {
                 "{}",
                 a.name
             );
+        }
+    }
+
+    #[test]
+    fn the_fresh_stage_wants_a_build_and_exactly_one_hint() {
+        let hint = viewer::GAMEPAD_HINT;
+        let ok = format!("    Checking quadwalk-viewer\n{hint}\n    Finished `dev` profile\n");
+        assert!(fresh_verdict(true, &ok).is_ok());
+        let failed = fresh_verdict(false, &ok).map_err(|e| e.to_string());
+        assert!(
+            matches!(&failed, Err(m) if m.contains("does not build")),
+            "{failed:?}"
+        );
+        for stderr in [String::new(), format!("{hint}\n{hint}\n")] {
+            let wrong = fresh_verdict(true, &stderr).map_err(|e| e.to_string());
+            assert!(matches!(&wrong, Err(m) if m.contains("hint")), "{wrong:?}");
         }
     }
 
