@@ -22,7 +22,10 @@
 //! Every problem is reported as one [`ScriptError`], `FILE:LINE: message`, with the line taken
 //! from the TOML span of the offending key or value. Unknown keys are errors.
 
-use quadwalk_core::{Command, Gait, Input, MAX_DT_S, Mode, RobotConfig, Steering, SteeringError};
+use quadwalk_core::{
+    Command, ConfigError, ConfigField, Gait, GaitParams, Input, MAX_DT_S, Mode, RobotConfig,
+    Steering, SteeringError,
+};
 use serde::Deserialize;
 use std::fmt;
 use toml::Spanned;
@@ -41,14 +44,31 @@ pub fn min_rate_hz() -> u32 {
 /// A parsed, validated script.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Script {
+    /// The file name as given (errors name it).
+    pub file: String,
     /// Simulated time to run, seconds.
     pub duration_s: f64,
     /// Control rate from the script, when it gives one.
     pub rate_hz: Option<u32>,
+    /// The line of `rate`, when the script gives one.
+    pub rate_line: Option<usize>,
     /// The robot's configuration with the script's `[settings]` applied.
     pub config: RobotConfig,
+    /// The `[settings]` keys the script gives, in the file's order.
+    pub settings: Vec<Setting>,
     /// The timed commands, in time order, each the full command from its time on.
     pub commands: Vec<TimedCommand>,
+}
+
+/// One key of a script's `[settings]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Setting {
+    /// The key.
+    pub key: SettingKey,
+    /// Its value.
+    pub value: SettingValue,
+    /// Its line.
+    pub line: usize,
 }
 
 /// The command in force from `t_s` on.
@@ -61,6 +81,24 @@ pub struct TimedCommand {
 }
 
 impl Script {
+    /// The first `[settings]` key whose value is not `base`'s, as a one-line error
+    /// (`FILE:LINE: settings.KEY = V differs from the robot's W`); `None` when every key the
+    /// script sets has the robot's value (such a script runs on the robot as it is).
+    pub fn settings_differing_from(&self, base: &RobotConfig) -> Option<String> {
+        self.settings.iter().find_map(|s| {
+            let robot = s.key.get(&base.gait);
+            (robot != s.value).then(|| {
+                format!(
+                    "{}:{}: settings.{} = {} differs from the robot's {robot}",
+                    self.file,
+                    s.line,
+                    s.key.name(),
+                    s.value
+                )
+            })
+        })
+    }
+
     /// Number of control ticks at `rate_hz`.
     pub fn ticks(&self, rate_hz: u32) -> u64 {
         (self.duration_s * f64::from(rate_hz)).round() as u64
@@ -110,15 +148,187 @@ struct RawScript {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawSettings {
-    stance_fraction: Option<f32>,
-    com_compensation: Option<bool>,
-    stride_m: Option<f32>,
-    swing_height_front_m: Option<f32>,
-    swing_height_rear_m: Option<f32>,
-    max_turn_radius_m: Option<f32>,
-    min_turn_radius_m: Option<f32>,
-    max_speed_mps: Option<f32>,
-    stability_margin_m: Option<f32>,
+    stance_fraction: Option<Spanned<f32>>,
+    com_compensation: Option<Spanned<bool>>,
+    stride_m: Option<Spanned<f32>>,
+    swing_height_front_m: Option<Spanned<f32>>,
+    swing_height_rear_m: Option<Spanned<f32>>,
+    max_turn_radius_m: Option<Spanned<f32>>,
+    min_turn_radius_m: Option<Spanned<f32>>,
+    max_speed_mps: Option<Spanned<f32>>,
+    stability_margin_m: Option<Spanned<f32>>,
+}
+
+impl RawSettings {
+    /// The keys the script gives, with their values and where they are, in the file's order.
+    fn given(&self) -> Vec<(SettingKey, SettingValue, usize)> {
+        let number = |key, v: &Option<Spanned<f32>>| {
+            v.as_ref()
+                .map(|v| (key, SettingValue::Number(*v.get_ref()), v.span().start))
+        };
+        let mut given: Vec<_> = [
+            number(SettingKey::StanceFraction, &self.stance_fraction),
+            self.com_compensation.as_ref().map(|v| {
+                (
+                    SettingKey::ComCompensation,
+                    SettingValue::Flag(*v.get_ref()),
+                    v.span().start,
+                )
+            }),
+            number(SettingKey::Stride, &self.stride_m),
+            number(SettingKey::SwingHeightFront, &self.swing_height_front_m),
+            number(SettingKey::SwingHeightRear, &self.swing_height_rear_m),
+            number(SettingKey::MaxTurnRadius, &self.max_turn_radius_m),
+            number(SettingKey::MinTurnRadius, &self.min_turn_radius_m),
+            number(SettingKey::MaxSpeed, &self.max_speed_mps),
+            number(SettingKey::StabilityMargin, &self.stability_margin_m),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        given.sort_by_key(|(_, _, at)| *at);
+        given
+    }
+}
+
+/// A key of a script's `[settings]`: one of the robot's gait parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SettingKey {
+    /// `stance_fraction`
+    StanceFraction,
+    /// `com_compensation`
+    ComCompensation,
+    /// `stride_m`
+    Stride,
+    /// `swing_height_front_m`
+    SwingHeightFront,
+    /// `swing_height_rear_m`
+    SwingHeightRear,
+    /// `max_turn_radius_m`
+    MaxTurnRadius,
+    /// `min_turn_radius_m`
+    MinTurnRadius,
+    /// `max_speed_mps`
+    MaxSpeed,
+    /// `stability_margin_m`
+    StabilityMargin,
+}
+
+/// The value of a `[settings]` key.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SettingValue {
+    /// A number (metres, m/s or a fraction).
+    Number(f32),
+    /// `com_compensation`.
+    Flag(bool),
+}
+
+impl fmt::Display for SettingValue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SettingValue::Number(v) => write!(f, "{v}"),
+            SettingValue::Flag(v) => write!(f, "{v}"),
+        }
+    }
+}
+
+impl SettingKey {
+    /// The key as a script writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            SettingKey::StanceFraction => "stance_fraction",
+            SettingKey::ComCompensation => "com_compensation",
+            SettingKey::Stride => "stride_m",
+            SettingKey::SwingHeightFront => "swing_height_front_m",
+            SettingKey::SwingHeightRear => "swing_height_rear_m",
+            SettingKey::MaxTurnRadius => "max_turn_radius_m",
+            SettingKey::MinTurnRadius => "min_turn_radius_m",
+            SettingKey::MaxSpeed => "max_speed_mps",
+            SettingKey::StabilityMargin => "stability_margin_m",
+        }
+    }
+
+    fn number(self, gait: &mut GaitParams) -> Option<&mut f32> {
+        Some(match self {
+            SettingKey::StanceFraction => &mut gait.stance_fraction,
+            SettingKey::ComCompensation => return None,
+            SettingKey::Stride => &mut gait.stride_m,
+            SettingKey::SwingHeightFront => &mut gait.swing_height_front_m,
+            SettingKey::SwingHeightRear => &mut gait.swing_height_rear_m,
+            SettingKey::MaxTurnRadius => &mut gait.max_turn_radius_m,
+            SettingKey::MinTurnRadius => &mut gait.min_turn_radius_m,
+            SettingKey::MaxSpeed => &mut gait.max_speed_mps,
+            SettingKey::StabilityMargin => &mut gait.stability_margin_m,
+        })
+    }
+
+    /// The key's value in `gait`.
+    pub fn get(self, gait: &GaitParams) -> SettingValue {
+        let mut gait = *gait;
+        match self.number(&mut gait) {
+            Some(v) => SettingValue::Number(*v),
+            None => SettingValue::Flag(gait.com_compensation),
+        }
+    }
+
+    fn set(self, gait: &mut GaitParams, value: SettingValue) {
+        match (self.number(gait), value) {
+            (Some(slot), SettingValue::Number(v)) => *slot = v,
+            (None, SettingValue::Flag(v)) => gait.com_compensation = v,
+            // The raw settings pair every key with its own type.
+            _ => {}
+        }
+    }
+
+    /// What the key must be, in the script's words, given the other settings in `gait`.
+    fn rule(self, gait: &GaitParams) -> String {
+        match self {
+            SettingKey::StanceFraction => "must be in [0.5, 1)".to_owned(),
+            SettingKey::Stride | SettingKey::MaxSpeed | SettingKey::MinTurnRadius => {
+                "must be positive".to_owned()
+            }
+            SettingKey::SwingHeightFront
+            | SettingKey::SwingHeightRear
+            | SettingKey::StabilityMargin => "must be at least 0".to_owned(),
+            SettingKey::MaxTurnRadius => format!(
+                "must be greater than min_turn_radius_m ({})",
+                gait.min_turn_radius_m
+            ),
+            SettingKey::ComCompensation => "must be true or false".to_owned(),
+        }
+    }
+}
+
+/// The `[settings]` key a configuration error of the gait is about, given what the script set.
+fn setting_at_fault(
+    error: ConfigError,
+    given: &[(SettingKey, SettingValue, usize)],
+    gait: &GaitParams,
+) -> Option<SettingKey> {
+    let is_given = |key| given.iter().any(|(k, _, _)| *k == key);
+    Some(match error {
+        ConfigError::OutOfRange(ConfigField::StanceFraction) => SettingKey::StanceFraction,
+        ConfigError::NotPositive(ConfigField::Stride) => SettingKey::Stride,
+        ConfigError::NotPositive(ConfigField::MaxSpeed) => SettingKey::MaxSpeed,
+        ConfigError::NotPositive(ConfigField::TurnRadius) => SettingKey::MinTurnRadius,
+        ConfigError::OutOfRange(ConfigField::TurnRadius) => {
+            if is_given(SettingKey::MaxTurnRadius) || !is_given(SettingKey::MinTurnRadius) {
+                SettingKey::MaxTurnRadius
+            } else {
+                SettingKey::MinTurnRadius
+            }
+        }
+        ConfigError::OutOfRange(ConfigField::SwingHeight) => {
+            let front = gait.swing_height_front_m;
+            if front.is_finite() && front >= 0.0 {
+                SettingKey::SwingHeightRear
+            } else {
+                SettingKey::SwingHeightFront
+            }
+        }
+        ConfigError::OutOfRange(ConfigField::StabilityMargin) => SettingKey::StabilityMargin,
+        _ => return None,
+    })
 }
 
 #[derive(Deserialize)]
@@ -249,28 +459,41 @@ pub fn parse(text: &str, file: &str, base: &RobotConfig) -> Result<Script, Scrip
     };
 
     let mut config = *base;
-    if let Some(settings) = &raw.settings {
-        let s = settings.get_ref();
-        let g = &mut config.gait;
-        let set = |slot: &mut f32, v: Option<f32>| {
-            if let Some(v) = v {
-                *slot = v;
-            }
-        };
-        set(&mut g.stance_fraction, s.stance_fraction);
-        set(&mut g.stride_m, s.stride_m);
-        set(&mut g.swing_height_front_m, s.swing_height_front_m);
-        set(&mut g.swing_height_rear_m, s.swing_height_rear_m);
-        set(&mut g.max_turn_radius_m, s.max_turn_radius_m);
-        set(&mut g.min_turn_radius_m, s.min_turn_radius_m);
-        set(&mut g.max_speed_mps, s.max_speed_mps);
-        set(&mut g.stability_margin_m, s.stability_margin_m);
-        if let Some(c) = s.com_compensation {
-            g.com_compensation = c;
+    let mut settings = Vec::new();
+    if let Some(table) = &raw.settings {
+        let given = table.get_ref().given();
+        for &(key, value, _) in &given {
+            key.set(&mut config.gait, value);
         }
-        config
-            .validate()
-            .map_err(|e| err(settings.span().start, format!("settings: {e}")))?;
+        if let Err(e) = config.validate() {
+            let fault = setting_at_fault(e, &given, &config.gait);
+            return Err(match fault {
+                Some(key) => {
+                    let at = given
+                        .iter()
+                        .find(|(k, _, _)| *k == key)
+                        .map_or(table.span().start, |(_, _, at)| *at);
+                    err(
+                        at,
+                        format!(
+                            "settings.{} {}, not {}",
+                            key.name(),
+                            key.rule(&config.gait),
+                            key.get(&config.gait)
+                        ),
+                    )
+                }
+                None => err(table.span().start, format!("settings: {e}")),
+            });
+        }
+        settings = given
+            .into_iter()
+            .map(|(key, value, at)| Setting {
+                key,
+                value,
+                line: line_of(text, at),
+            })
+            .collect();
     }
 
     let mut commands = Vec::with_capacity(raw.command.len());
@@ -342,9 +565,12 @@ pub fn parse(text: &str, file: &str, base: &RobotConfig) -> Result<Script, Scrip
         });
     }
     Ok(Script {
+        file: file.to_owned(),
         duration_s,
         rate_hz,
+        rate_line: raw.rate.as_ref().map(|r| line_of(text, r.span().start)),
         config,
+        settings,
         commands,
     })
 }
@@ -550,10 +776,48 @@ action = "stand"           # or "home"
     }
 
     #[test]
-    fn settings_are_validated_by_the_core() {
+    fn settings_errors_name_the_key_and_its_range_as_the_script_writes_them() {
         check_err(
             "duration = 1.0\n\n[settings]\nstance_fraction = 1.2\n",
-            "s.toml:3: settings: StanceFraction is out of range",
+            "s.toml:4: settings.stance_fraction must be in [0.5, 1), not 1.2",
+        );
+        check_err(
+            "duration = 1.0\n[settings]\nstride_m = 0.0\n",
+            "s.toml:3: settings.stride_m must be positive, not 0",
+        );
+        check_err(
+            "duration = 1.0\n[settings]\ncom_compensation = true\nswing_height_rear_m = -0.01\n",
+            "s.toml:4: settings.swing_height_rear_m must be at least 0, not -0.01",
+        );
+        check_err(
+            "duration = 1.0\n[settings]\nmin_turn_radius_m = 0.1\nmax_turn_radius_m = 0.05\n",
+            "s.toml:4: settings.max_turn_radius_m must be greater than min_turn_radius_m (0.1), not 0.05",
+        );
+        check_err(
+            "duration = 1.0\n[settings]\nstability_margin_m = nan\n",
+            "s.toml:3: settings.stability_margin_m must be at least 0, not NaN",
+        );
+    }
+
+    #[test]
+    fn settings_equal_to_the_robots_are_no_difference() {
+        let same = format!(
+            "duration = 1.0\nrate = 50\n[settings]\nstance_fraction = {}\ncom_compensation = {}\n",
+            BASE.gait.stance_fraction, BASE.gait.com_compensation
+        );
+        let s = ok(&same);
+        assert_eq!(s.config, BASE);
+        assert_eq!(s.settings.len(), 2);
+        assert_eq!(s.rate_line, Some(2));
+        assert_eq!(s.settings_differing_from(&BASE), None);
+        let other = ok("duration = 1.0\n[settings]\nstride_m = 0.05\ncom_compensation = false\n");
+        assert_eq!(
+            other.settings_differing_from(&BASE).as_deref(),
+            Some(format!(
+                "s.toml:3: settings.stride_m = 0.05 differs from the robot's {}",
+                BASE.gait.stride_m
+            ))
+            .as_deref()
         );
     }
 
