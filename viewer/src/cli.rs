@@ -13,9 +13,10 @@ use std::time::Duration;
 #[derive(Parser, Debug)]
 #[command(name = "quadwalk-viewer", version, about, long_about = None)]
 pub struct Args {
-    /// Control rate in Hz (ticks of the motion core per second of simulated time).
-    #[arg(long, value_name = "HZ", default_value_t = 100)]
-    pub rate: u32,
+    /// Control rate in Hz (ticks of the motion core per second of simulated time) [default:
+    /// 100, or a script's `rate`; a --rate other than the script's is refused].
+    #[arg(long, value_name = "HZ")]
+    pub rate: Option<u32>,
     /// Do not log (windowed runs log to `logs/<UTC timestamp>.mcap` by default).
     #[arg(long, conflicts_with = "log")]
     pub no_log: bool,
@@ -72,6 +73,16 @@ pub struct Args {
 
 pub use quadwalk_model::cli::Failure;
 
+/// The control rate without --rate or a script's `rate`, Hz.
+pub const DEFAULT_RATE_HZ: u32 = 100;
+
+impl Args {
+    /// The control rate asked for: --rate, else [`DEFAULT_RATE_HZ`].
+    pub fn rate_hz(&self) -> u32 {
+        self.rate.unwrap_or(DEFAULT_RATE_HZ)
+    }
+}
+
 static STOP: AtomicBool = AtomicBool::new(false);
 
 fn usage(m: impl Into<String>) -> Failure {
@@ -86,11 +97,11 @@ pub fn parse(argv: impl IntoIterator<Item = std::ffi::OsString>) -> Result<Optio
 /// Checks the combinations clap cannot express.
 pub fn check(args: &Args) -> Result<(), Failure> {
     let min = script::min_rate_hz();
-    if !(min..=script::MAX_RATE_HZ).contains(&args.rate) {
+    if !(min..=script::MAX_RATE_HZ).contains(&args.rate_hz()) {
         return Err(usage(format!(
             "--rate must be in [{min}, {}] Hz, not {}",
             script::MAX_RATE_HZ,
-            args.rate
+            args.rate_hz()
         )));
     }
     if args.width == 0 || args.height == 0 || args.width > 8192 || args.height > 8192 {
@@ -145,6 +156,29 @@ fn load_robot(args: &Args) -> Result<quadwalk_model::Robot, Failure> {
     }
 }
 
+/// The rate a script runs at: its own `rate`, else --rate (else the default). A --rate other
+/// than the script's `rate` is refused rather than silently overridden.
+fn script_rate(script: &script::Script, flag: Option<u32>) -> Result<u32, Failure> {
+    match (script.rate_hz, flag) {
+        (Some(own), Some(asked)) if own != asked => Err(usage(format!(
+            "--rate {asked} contradicts {}:{}: rate = {own} (drop one of them)",
+            script.file,
+            script.rate_line.unwrap_or(1)
+        ))),
+        (Some(own), _) => Ok(own),
+        (None, asked) => Ok(asked.unwrap_or(DEFAULT_RATE_HZ)),
+    }
+}
+
+/// The --serial port, once it is known to be there: a device that does not exist (a typo, a
+/// robot not plugged in) fails at once rather than being waited for; only a port that was
+/// there is retried after it goes away.
+fn probed(port: &str) -> Result<crate::link::Port, Failure> {
+    let parsed = crate::link::Port::parse(port);
+    crate::link::probe(&parsed).map_err(|e| usage(format!("--serial {port}: {e}")))?;
+    Ok(parsed)
+}
+
 /// Runs the viewer with parsed arguments.
 pub fn run(args: &Args) -> Result<(), Failure> {
     check(args)?;
@@ -170,7 +204,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         if let (Some(n), None) = (args.bench_frames, &args.script) {
             let report = headless::bench(
                 robot.config,
-                args.rate,
+                args.rate_hz(),
                 n,
                 size,
                 args.no_hud,
@@ -184,10 +218,11 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             return Err(usage("--headless needs --script FILE and --mcap OUT"));
         };
         let script = script::load(script_path, &robot.config).map_err(Failure::Usage)?;
-        let rate_hz = script.rate_hz.unwrap_or(args.rate);
+        let rate_hz = script_rate(&script, args.rate)?;
         if let Some(port) = &args.serial {
+            crate::remote::check_settings(&script, &robot.config).map_err(Failure::Usage)?;
             let summary = crate::remote::run_script(
-                crate::link::Port::parse(port),
+                probed(port)?,
                 &script,
                 &robot.config,
                 rate_hz,
@@ -197,11 +232,12 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             )
             .map_err(Failure::Runtime)?;
             println!(
-                "ran {} ticks ({:.2} s at {rate_hz} Hz) on the robot at {port} from its step {} in {:.2} s; log {}",
+                "ran {} ticks ({:.2} s at {rate_hz} Hz) on the robot at {port} from its step {} in {:.2} s, {} telemetry steps lost; log {}",
                 summary.ticks,
                 summary.ticks as f64 / f64::from(rate_hz),
                 summary.first_step,
                 summary.wall_s,
+                summary.lost_steps,
                 mcap.display()
             );
             return Ok(());
@@ -265,11 +301,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         let controls = crate::input::Controls::default();
         match &args.serial {
             Some(port) => app::Source::Robot {
-                session: crate::remote::RobotSession::connect(
-                    crate::link::Port::parse(port),
-                    &robot.config,
-                )
-                .map_err(Failure::Usage)?,
+                session: crate::remote::RobotSession::connect(probed(port)?, &robot.config)
+                    .map_err(Failure::Usage)?,
                 controls,
                 log,
                 calibration: crate::remote::Calibration::default(),
@@ -280,7 +313,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 urdf: robot.urdf.clone(),
             },
             None => app::Source::Live {
-                sim: crate::sim::Sim::new(robot.config, args.rate).map_err(Failure::Usage)?,
+                sim: crate::sim::Sim::new(robot.config, args.rate_hz()).map_err(Failure::Usage)?,
                 controls,
                 log,
             },
@@ -391,6 +424,32 @@ mod tests {
             .unwrap();
         assert_eq!(check(&a), Ok(()));
         assert!(args(&["--help"]).unwrap().is_none());
+    }
+
+    #[test]
+    fn a_rate_flag_other_than_the_scripts_rate_is_refused() {
+        let with_rate = script::parse(
+            "duration = 1.0\nrate = 50\n",
+            "s.toml",
+            &quadwalk_core::RobotConfig::SEED,
+        )
+        .unwrap();
+        assert_eq!(script_rate(&with_rate, None), Ok(50));
+        assert_eq!(script_rate(&with_rate, Some(50)), Ok(50));
+        assert_eq!(
+            script_rate(&with_rate, Some(200)),
+            Err(usage(
+                "--rate 200 contradicts s.toml:2: rate = 50 (drop one of them)"
+            ))
+        );
+        let without = script::parse(
+            "duration = 1.0\n",
+            "s.toml",
+            &quadwalk_core::RobotConfig::SEED,
+        )
+        .unwrap();
+        assert_eq!(script_rate(&without, Some(200)), Ok(200));
+        assert_eq!(script_rate(&without, None), Ok(DEFAULT_RATE_HZ));
     }
 
     #[test]

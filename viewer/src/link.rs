@@ -6,13 +6,19 @@
 //! that come in are decoded and handed over as [`LinkEvent`]s, read with [`RobotLink::poll`].
 //! Requests queued while the link is down are dropped, never sent late: a stale walk command
 //! must not reach a robot that was just plugged back in.
+//!
+//! Every connection starts with a synchronisation: the port may hold frames the robot wrote
+//! while nobody listened (a pseudo-terminal or a USB serial buffer keeps them: telemetry of
+//! steps long past, answers to an earlier host's requests). The thread sends a ping with a
+//! fresh sequence number and drops everything that comes before its pong; only then does it
+//! report [`LinkEvent::Connected`], so the first report after it is current.
 
 use quadwalk_link::{DecodeError, Decoder, HostMessage, MAX_FRAME, Report, Request, encode};
 use std::io::{ErrorKind, Read, Write};
 use std::net::TcpStream;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -21,6 +27,10 @@ use std::time::{Duration, Instant};
 pub const RECONNECT_INTERVAL: Duration = Duration::from_millis(500);
 /// How long one read waits for bytes before the thread looks at its send queue again.
 const READ_TIMEOUT: Duration = Duration::from_millis(2);
+/// How long the synchronisation on connect waits for the pong of its ping.
+pub const SYNC_TIMEOUT: Duration = Duration::from_secs(3);
+/// The synchronisation pings again this often while it waits.
+const SYNC_REPING: Duration = Duration::from_millis(250);
 
 /// Where the robot is.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -54,7 +64,8 @@ impl std::fmt::Display for Port {
 #[derive(Clone, Debug, PartialEq)]
 #[allow(clippy::large_enum_variant)] // telemetry is most of the traffic: no point boxing it
 pub enum LinkEvent {
-    /// The port is open.
+    /// The port is open and synchronised: every report from now on was sent after the
+    /// connection was made.
     Connected,
     /// The port closed or could not be opened; the thread retries every
     /// [`RECONNECT_INTERVAL`].
@@ -63,6 +74,31 @@ pub enum LinkEvent {
     Report(Report),
     /// A frame that did not decode (corrupted on the way, or another protocol version).
     Rejected(DecodeError),
+}
+
+/// Checks that `port` is there, without opening a serial device: its device file exists (a
+/// symlink, such as the virtual robot's `--link`, to one that exists), or a TCP listener
+/// accepts a connection. Only a port that was there at the start is worth retrying.
+pub fn probe(port: &Port) -> Result<(), String> {
+    match port {
+        Port::Device(path) => match std::fs::metadata(path) {
+            Ok(_) => Ok(()),
+            Err(e) if e.kind() == ErrorKind::NotFound => Err("no such port".to_owned()),
+            Err(e) => Err(e.to_string()),
+        },
+        Port::Tcp(addr) => {
+            use std::net::ToSocketAddrs;
+            let addrs = addr.to_socket_addrs().map_err(|e| e.to_string())?;
+            let mut last = "the address resolves to nothing".to_owned();
+            for a in addrs {
+                match TcpStream::connect_timeout(&a, Duration::from_secs(1)) {
+                    Ok(_) => return Ok(()),
+                    Err(e) => last = e.to_string(),
+                }
+            }
+            Err(last)
+        }
+    }
 }
 
 /// A byte stream to the robot.
@@ -98,8 +134,24 @@ pub struct RobotLink {
     incoming: Receiver<LinkEvent>,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
-    next_seq: u32,
+    /// Sequence numbers, shared with the thread's synchronisation pings.
+    seq: Arc<Sequence>,
     epoch: Instant,
+}
+
+/// The sequence numbers of one link: from 1, never 0, each used once (until they wrap).
+#[derive(Debug)]
+struct Sequence(AtomicU32);
+
+impl Sequence {
+    fn next(&self) -> u32 {
+        loop {
+            let seq = self.0.fetch_add(1, Ordering::Relaxed);
+            if seq != 0 {
+                return seq;
+            }
+        }
+    }
 }
 
 impl RobotLink {
@@ -108,12 +160,14 @@ impl RobotLink {
         let (outgoing, to_send) = mpsc::channel::<HostMessage>();
         let (events, incoming) = mpsc::channel();
         let stop = Arc::new(AtomicBool::new(false));
+        let seq = Arc::new(Sequence(AtomicU32::new(1)));
         let thread = {
             let port = port.clone();
             let stop = Arc::clone(&stop);
+            let seq = Arc::clone(&seq);
             std::thread::Builder::new()
                 .name("quadwalk-link".to_owned())
-                .spawn(move || io_thread(&port, &to_send, &events, &stop))
+                .spawn(move || io_thread(&port, &to_send, &events, &stop, &seq))
                 .ok()
         };
         RobotLink {
@@ -122,7 +176,7 @@ impl RobotLink {
             incoming,
             stop,
             thread,
-            next_seq: 1,
+            seq,
             epoch: Instant::now(),
         }
     }
@@ -134,8 +188,7 @@ impl RobotLink {
 
     /// Queues `request`; returns its sequence number (the robot's answer carries it).
     pub fn send(&mut self, request: Request) -> u32 {
-        let seq = self.next_seq;
-        self.next_seq = self.next_seq.wrapping_add(1).max(1);
+        let seq = self.seq.next();
         // A send fails only when the thread is gone, which `poll` reports.
         let _ = self.outgoing.send(HostMessage { seq, request });
         seq
@@ -190,6 +243,7 @@ fn io_thread(
     to_send: &Receiver<HostMessage>,
     events: &Sender<LinkEvent>,
     stop: &AtomicBool,
+    seq: &Sequence,
 ) {
     let mut last_error = String::new();
     while !stop.load(Ordering::Relaxed) {
@@ -197,10 +251,27 @@ fn io_thread(
         while to_send.try_recv().is_ok() {}
         match open(port) {
             Ok(mut conn) => {
-                if events.send(LinkEvent::Connected).is_err() {
+                let mut decoder = Decoder::<Report>::new();
+                let fresh = match synchronise(conn.as_mut(), &mut decoder, seq, stop) {
+                    Ok(fresh) => fresh,
+                    Err(e) => {
+                        if events.send(LinkEvent::Disconnected(e.clone())).is_err() {
+                            return;
+                        }
+                        last_error = e;
+                        wait_to_retry(stop);
+                        continue;
+                    }
+                };
+                // Requests queued before the link was synchronised are as stale.
+                while to_send.try_recv().is_ok() {}
+                if std::iter::once(LinkEvent::Connected)
+                    .chain(fresh)
+                    .any(|e| events.send(e).is_err())
+                {
                     return;
                 }
-                last_error = pump(conn.as_mut(), to_send, events, stop);
+                last_error = pump(conn.as_mut(), &mut decoder, to_send, events, stop);
                 if events
                     .send(LinkEvent::Disconnected(last_error.clone()))
                     .is_err()
@@ -217,60 +288,137 @@ fn io_thread(
                 }
             }
         }
-        let until = Instant::now() + RECONNECT_INTERVAL;
-        while Instant::now() < until && !stop.load(Ordering::Relaxed) {
-            std::thread::sleep(Duration::from_millis(20));
+        wait_to_retry(stop);
+    }
+}
+
+fn wait_to_retry(stop: &AtomicBool) {
+    let until = Instant::now() + RECONNECT_INTERVAL;
+    while Instant::now() < until && !stop.load(Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Writes one message after a delimiter of its own: whatever noise the robot heard before (a
+/// half frame from an unplug, line garbage) ends there instead of spoiling this frame.
+fn write_message(conn: &mut dyn Connection, message: &HostMessage) -> Result<(), String> {
+    let mut frame = [0u8; MAX_FRAME + 1];
+    // Host messages are small: failing to encode one is a bug, and the robot would reject it.
+    let len = encode(message, &mut frame[1..])
+        .map_err(|e| format!("cannot encode a request: {e}"))?
+        .len()
+        + 1;
+    conn.write_all(&frame[..len])
+        .and_then(|()| conn.flush())
+        .map_err(|e| format!("write failed: {e}"))
+}
+
+/// Reads what is there into `decoder`; `Ok(false)` when nothing came within the read timeout.
+fn read_some(
+    conn: &mut dyn Connection,
+    decoder: &mut Decoder<Report>,
+    mut each: impl FnMut(LinkEvent),
+) -> Result<bool, String> {
+    let mut buf = [0u8; 4096];
+    match conn.read(&mut buf) {
+        Ok(0) => Err("the robot closed the connection".to_owned()),
+        Ok(n) => {
+            decoder.feed(&buf[..n], |result| {
+                each(match result {
+                    Ok(report) => LinkEvent::Report(report),
+                    Err(e) => LinkEvent::Rejected(e),
+                });
+            });
+            Ok(true)
+        }
+        Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock) => Ok(false),
+        Err(e) if e.kind() == ErrorKind::Interrupted => Ok(false),
+        Err(e) => Err(format!("read failed: {e}")),
+    }
+}
+
+/// The synchronisation on connect (see the module docs): pings with fresh sequence numbers
+/// until one's pong comes back, drops everything before it, and returns what came after it
+/// in the same read.
+fn synchronise(
+    conn: &mut dyn Connection,
+    decoder: &mut Decoder<Report>,
+    seq: &Sequence,
+    stop: &AtomicBool,
+) -> Result<Vec<LinkEvent>, String> {
+    // The host clock stamps the pings: with the sequence number, a pong that an earlier host
+    // (or an earlier connection of this one) left in the port cannot pass for ours.
+    let stamp = || {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| u64::try_from(d.as_micros()).unwrap_or(u64::MAX))
+    };
+    let started = Instant::now();
+    let mut pings: Vec<(u32, u64)> = Vec::new();
+    let mut last_ping: Option<Instant> = None;
+    let mut synced = false;
+    let mut fresh = Vec::new();
+    while !stop.load(Ordering::Relaxed) {
+        if started.elapsed() > SYNC_TIMEOUT {
+            return Err(format!(
+                "no answer to a ping within {} s (is a quadwalk robot on this port?)",
+                SYNC_TIMEOUT.as_secs()
+            ));
+        }
+        if last_ping.is_none_or(|t| t.elapsed() >= SYNC_REPING) {
+            let ping = (seq.next(), stamp());
+            write_message(
+                conn,
+                &HostMessage {
+                    seq: ping.0,
+                    request: Request::Ping {
+                        host_time_us: ping.1,
+                    },
+                },
+            )?;
+            pings.push(ping);
+            last_ping = Some(Instant::now());
+        }
+        read_some(conn, decoder, |event| match event {
+            _ if synced => fresh.push(event),
+            LinkEvent::Report(Report::Pong {
+                seq, host_time_us, ..
+            }) if pings.contains(&(seq, host_time_us)) => synced = true,
+            _ => {}
+        })?;
+        if synced {
+            return Ok(fresh);
         }
     }
+    Err("stopped".to_owned())
 }
 
 /// Moves bytes both ways until the connection fails or `stop`; returns why it ended.
 fn pump(
     conn: &mut dyn Connection,
+    decoder: &mut Decoder<Report>,
     to_send: &Receiver<HostMessage>,
     events: &Sender<LinkEvent>,
     stop: &AtomicBool,
 ) -> String {
-    let mut decoder = Decoder::<Report>::new();
-    // Every frame goes out after a delimiter of its own: whatever noise the robot heard before
-    // (a half frame from an unplug, line garbage) ends there instead of spoiling this frame.
-    let mut frame = [0u8; MAX_FRAME + 1];
-    let mut buf = [0u8; 4096];
     while !stop.load(Ordering::Relaxed) {
         loop {
             match to_send.try_recv() {
-                Ok(message) => match encode(&message, &mut frame[1..]) {
-                    Ok(bytes) => {
-                        let len = bytes.len() + 1;
-                        if let Err(e) = conn.write_all(&frame[..len]).and_then(|()| conn.flush()) {
-                            return format!("write failed: {e}");
-                        }
+                Ok(message) => {
+                    if let Err(e) = write_message(conn, &message) {
+                        return e;
                     }
-                    // Host messages are small: this is a bug, and the robot would reject it.
-                    Err(e) => return format!("cannot encode a request: {e}"),
-                },
+                }
                 Err(TryRecvError::Empty) => break,
                 Err(TryRecvError::Disconnected) => return "the viewer closed the link".to_owned(),
             }
         }
-        match conn.read(&mut buf) {
-            Ok(0) => return "the robot closed the connection".to_owned(),
-            Ok(n) => {
-                let mut gone = false;
-                decoder.feed(&buf[..n], |result| {
-                    let event = match result {
-                        Ok(report) => LinkEvent::Report(report),
-                        Err(e) => LinkEvent::Rejected(e),
-                    };
-                    gone |= events.send(event).is_err();
-                });
-                if gone {
-                    return "the viewer closed the link".to_owned();
-                }
-            }
-            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock) => {}
-            Err(e) if e.kind() == ErrorKind::Interrupted => {}
-            Err(e) => return format!("read failed: {e}"),
+        let mut gone = false;
+        if let Err(e) = read_some(conn, decoder, |event| gone |= events.send(event).is_err()) {
+            return e;
+        }
+        if gone {
+            return "the viewer closed the link".to_owned();
         }
     }
     "stopped".to_owned()
@@ -297,9 +445,18 @@ pub struct Health {
     pub lost_steps: u64,
     telemetry_times: std::collections::VecDeque<Instant>,
     last_step: Option<u64>,
+    port: String,
 }
 
 impl Health {
+    /// The health of a link to `port`, before anything happened on it.
+    pub fn new(port: &Port) -> Health {
+        Health {
+            port: port.to_string(),
+            ..Health::default()
+        }
+    }
+
     /// Takes one event into account at `now`; `host_time_us` is the link's clock.
     pub fn note(&mut self, event: &LinkEvent, now: Instant, host_time_us: u64) {
         match event {
@@ -345,11 +502,24 @@ impl Health {
 
     /// One line for the HUD.
     pub fn summary(&self) -> String {
+        let port = if self.port.is_empty() {
+            "the port"
+        } else {
+            &self.port
+        };
         if !self.connected {
-            return format!(
-                "disconnected ({}), retrying",
-                self.last_error.as_deref().unwrap_or("not yet connected")
-            );
+            let why = self
+                .last_error
+                .as_deref()
+                .map_or_else(String::new, |e| format!(" ({e})"));
+            return if self.connections == 0 {
+                format!("waiting for the robot on {port}{why}")
+            } else {
+                format!("disconnected from {port}{why}, retrying")
+            };
+        }
+        if self.last_step.is_none() {
+            return format!("connected to {port}, waiting for telemetry");
         }
         let latency = self
             .latency_ms
@@ -396,8 +566,9 @@ mod tests {
     fn health_counts_rate_gaps_errors_and_latency() {
         let mut h = Health::default();
         let t0 = Instant::now();
-        assert!(h.summary().starts_with("disconnected"));
+        assert_eq!(h.summary(), "waiting for the robot on the port");
         h.note(&LinkEvent::Connected, t0, 0);
+        assert_eq!(h.summary(), "connected to the port, waiting for telemetry");
         for step in 1..=50 {
             h.note(
                 &telemetry(step, 0),
@@ -423,8 +594,44 @@ mod tests {
         assert_eq!(h.telemetry_hz, 1.0);
         assert!(h.summary().contains("1 Hz telemetry"), "{}", h.summary());
         h.note(&LinkEvent::Disconnected("gone".into()), t0, 0);
-        assert!(h.summary().contains("gone"));
+        assert_eq!(h.summary(), "disconnected from the port (gone), retrying");
         assert_eq!(h.connections, 1);
+    }
+
+    #[test]
+    fn before_the_first_connection_the_summary_names_the_port_it_waits_for() {
+        let port = Port::parse("/dev/ttyACM7");
+        let mut h = Health::new(&port);
+        assert_eq!(h.summary(), "waiting for the robot on /dev/ttyACM7");
+        h.note(
+            &LinkEvent::Disconnected("/dev/ttyACM7: busy".into()),
+            Instant::now(),
+            0,
+        );
+        assert_eq!(
+            h.summary(),
+            "waiting for the robot on /dev/ttyACM7 (/dev/ttyACM7: busy)"
+        );
+    }
+
+    #[test]
+    fn probing_finds_what_is_there_and_names_what_is_not() {
+        let dir = tempfile::tempdir().unwrap();
+        assert_eq!(probe(&Port::Device(dir.path().to_owned())), Ok(()));
+        let missing = dir.path().join("ttyNONE");
+        assert_eq!(
+            probe(&Port::Device(missing.clone())),
+            Err("no such port".to_owned())
+        );
+        // A dangling symlink (a virtual robot's --link after it stopped) is no port either.
+        let link = dir.path().join("robot");
+        std::os::unix::fs::symlink(&missing, &link).unwrap();
+        assert_eq!(probe(&Port::Device(link)), Err("no such port".to_owned()));
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = listener.local_addr().unwrap();
+        assert_eq!(probe(&Port::Tcp(addr.to_string())), Ok(()));
+        drop(listener);
+        assert!(probe(&Port::Tcp(addr.to_string())).is_err());
     }
 
     #[test]

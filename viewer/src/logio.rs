@@ -75,6 +75,8 @@ pub struct LogSession {
     /// The first log's path (`--log FILE`), used once.
     first: Option<PathBuf>,
     last_command: Option<Command>,
+    /// The time of the last tick recorded in the current file.
+    last_time_ns: Option<u64>,
     status: String,
     autostart: bool,
 }
@@ -89,6 +91,7 @@ impl LogSession {
             dir,
             first,
             last_command: None,
+            last_time_ns: None,
             status: "off".to_owned(),
             autostart: true,
         }
@@ -131,6 +134,7 @@ impl LogSession {
         self.status = format!("recording {}", path.display());
         self.recorder = Some(rec);
         self.last_command = None;
+        self.last_time_ns = None;
         Ok(())
     }
 
@@ -155,12 +159,32 @@ impl LogSession {
     }
 
     /// Records a tick, and the command when it changed since the last one recorded.
+    ///
+    /// A log's time never goes back. A tick at or before the last one recorded — a robot that
+    /// restarted its clock (a reboot, or another robot on the port) — finishes the file and
+    /// starts a new timestamped one in the same folder, which the tick begins. (A reconnect to
+    /// a robot that kept running carries on in the same file: its clock went on, and the gap
+    /// is the time the link was down.)
     pub fn record(
         &mut self,
         time_ns: u64,
         command: &Command,
         out: &TickOutput,
     ) -> Result<(), String> {
+        if self.recorder.is_none() {
+            return Ok(());
+        }
+        if self.last_time_ns.is_some_and(|last| time_ns <= last) {
+            let previous = self.path().map(|p| p.display().to_string());
+            self.start()?;
+            if let (Some(previous), Some(path)) = (previous, self.path()) {
+                self.status = format!(
+                    "recording {} (the robot's clock restarted: {previous} is finished)",
+                    path.display()
+                );
+            }
+        }
+        self.last_time_ns = Some(time_ns);
         let Some(rec) = self.recorder.as_mut() else {
             return Ok(());
         };

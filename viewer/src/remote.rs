@@ -47,11 +47,14 @@ pub struct RobotSession {
 impl RobotSession {
     /// Connects to `port`; until the first telemetry arrives the robot is drawn standing.
     pub fn connect(port: Port, config: &RobotConfig) -> Result<RobotSession, String> {
-        let body = quadwalk_core::Body::new(*config).map_err(|e| format!("robot: {e}"))?;
+        let mut body = quadwalk_core::Body::new(*config).map_err(|e| format!("robot: {e}"))?;
+        // A standing body's tick, for the picture: any valid time step leaves it as it stands
+        // (a zero one would be reported as an error the HUD shows).
+        let standing = body.tick(quadwalk_core::MAX_DT_S, &Command::STAND);
         Ok(RobotSession {
+            health: Health::new(&port),
             link: RobotLink::connect(port),
-            health: Health::default(),
-            last: body.clone().tick(0.0, &Command::STAND),
+            last: standing,
             telemetry: None,
             sent: None,
             last_ping: None,
@@ -268,6 +271,20 @@ pub struct RemoteSummary {
     pub first_step: u64,
     /// Wall time, seconds.
     pub wall_s: f64,
+    /// Telemetry steps lost on the link since it was synchronised ([`Health::lost_steps`]).
+    pub lost_steps: u64,
+}
+
+/// Refuses a script that cannot run as it is on a robot of configuration `base`: one whose
+/// `[settings]` give a key a value other than the robot's (they cannot be sent over the link).
+/// Keys equal to the robot's are fine. The error names the file, line and key.
+pub fn check_settings(script: &Script, base: &RobotConfig) -> Result<(), String> {
+    match script.settings_differing_from(base) {
+        Some(difference) => Err(format!(
+            "{difference}: a script's [settings] cannot be sent to a robot (drop the key, or set it in the robot's calibration.toml)"
+        )),
+        None => Ok(()),
+    }
 }
 
 /// How far ahead of its step a scheduled command is sent.
@@ -278,7 +295,7 @@ const STALL: Duration = Duration::from_secs(3);
 /// Plays `script` on the robot at `port` and logs the robot's ticks to `mcap` (see the module
 /// docs). The robot must be at the script's control rate and have the same robot description
 /// and gait settings; a script's `[settings]` cannot be sent over the link, so a script that
-/// changes them is refused.
+/// changes them is refused ([`check_settings`]).
 pub fn run_script(
     port: Port,
     script: &Script,
@@ -288,12 +305,7 @@ pub fn run_script(
     robot: &LogRobot,
     stop: &AtomicBool,
 ) -> Result<RemoteSummary, String> {
-    if script.config != *base {
-        return Err(
-            "the script's [settings] change the robot's gait parameters, which cannot be sent to a robot: drop them or change the robot's calibration.toml"
-                .to_owned(),
-        );
-    }
+    check_settings(script, base)?;
     let started = Instant::now();
     let mut session = RobotSession::connect(port, base)?;
     let ready = session.wait_ready(Duration::from_secs(30), stop)?;
@@ -429,6 +441,7 @@ pub fn run_script(
         ticks: logged,
         first_step,
         wall_s: started.elapsed().as_secs_f64(),
+        lost_steps: session.health.lost_steps,
     })
 }
 

@@ -1,21 +1,28 @@
 //! Live mode against the virtual robot (`quadwalk-virtual`: the robot application on a
 //! simulated servo bus, in real time): a script played on the robot over its pseudo-terminal
-//! gives the same log as the host run of the script, and the link reconnects after the robot
-//! goes away. Plain `cargo test`: no GPU, no display, no hardware.
+//! gives the same log as the host run of the script, even with an earlier host's frames still
+//! in the port; the link reconnects after the robot goes away; a window's log across a robot
+//! reboot never goes back in time; a port that is not there, or a script the robot cannot
+//! run, fails at once with exit code 2; SIGTERM finishes the log. Plain `cargo test`: no GPU,
+//! no display, no hardware.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a failed unwrap is a failed test
 
-use quadwalk_link::{Phase, Report};
+use quadwalk_link::{Phase, Report, Request};
 use quadwalk_log::LogReader;
 use quadwalk_viewer::link::{LinkEvent, Port, RobotLink};
+use quadwalk_viewer::logio::{LogRobot, LogSession};
+use quadwalk_viewer::remote::RobotSession;
 use quadwalk_virtual::{Options, Transport, VirtualRobot};
-use std::path::Path;
-use std::process::Command;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 const SCRIPT: &str = include_str!("data/robot-walk.toml");
 
+const VIEWER: &str = env!("CARGO_BIN_EXE_quadwalk-viewer");
+
 fn viewer(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_quadwalk-viewer"))
+    let out = Command::new(VIEWER)
         .args(args)
         .output()
         .expect("the viewer runs");
@@ -28,6 +35,15 @@ fn viewer(args: &[&str]) -> String {
 }
 
 fn run_script(script: &Path, mcap: &Path, serial: Option<&str>) -> String {
+    viewer(
+        &script_args(script, mcap, serial)
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    )
+}
+
+fn script_args(script: &Path, mcap: &Path, serial: Option<&str>) -> Vec<String> {
     let mut args = vec![
         "--headless".to_owned(),
         "--script".to_owned(),
@@ -38,14 +54,33 @@ fn run_script(script: &Path, mcap: &Path, serial: Option<&str>) -> String {
     if let Some(port) = serial {
         args.extend(["--serial".to_owned(), port.to_owned()]);
     }
-    viewer(&args.iter().map(String::as_str).collect::<Vec<_>>())
+    args
+}
+
+/// Writes `text` as the script `name` in `dir`.
+fn write_script(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The test script with `[settings]` equal to the default robot's: such a script runs on it.
+fn script_with_the_robots_settings() -> String {
+    let gait = quadwalk_model::Robot::default_robot().config.gait;
+    SCRIPT.replacen(
+        "[[command]]",
+        &format!(
+            "[settings]\nstride_m = {}\ncom_compensation = {}\n[[command]]",
+            gait.stride_m, gait.com_compensation
+        ),
+        1,
+    )
 }
 
 #[test]
 fn a_script_on_the_virtual_robot_logs_what_the_host_run_logs() {
     let dir = tempfile::tempdir().unwrap();
-    let script = dir.path().join("walk.toml");
-    std::fs::write(&script, SCRIPT).unwrap();
+    let script = write_script(dir.path(), "walk.toml", &script_with_the_robots_settings());
     let host = dir.path().join("host.mcap");
     let on_robot = dir.path().join("robot.mcap");
     run_script(&script, &host, None);
@@ -56,8 +91,17 @@ fn a_script_on_the_virtual_robot_logs_what_the_host_run_logs() {
     })
     .unwrap();
     let port = robot.endpoint().port_name();
+    // An earlier host asked for telemetry and left: the robot went on writing it into the
+    // pseudo-terminal, and the next host finds those old frames first (steps long past).
+    {
+        let mut earlier = RobotLink::connect(Port::parse(&port));
+        wait_for(&mut earlier, "ready telemetry", ready_telemetry);
+        earlier.send(Request::Telemetry { every: 1 });
+    }
+    std::thread::sleep(Duration::from_millis(1500));
     let said = run_script(&script, &on_robot, Some(&port));
     assert!(said.contains("ran 400 ticks"), "{said}");
+    assert!(said.contains(", 0 telemetry steps lost;"), "{said}");
     let status = robot.stop().unwrap();
     assert_eq!(status.rejected_frames, 0);
 
@@ -67,6 +111,9 @@ fn a_script_on_the_virtual_robot_logs_what_the_host_run_logs() {
     );
     let ticks_a: Vec<_> = a.ticks().map(Result::unwrap).collect();
     let ticks_b: Vec<_> = b.ticks().map(Result::unwrap).collect();
+    // The log starts at the script's first tick.
+    assert_eq!(ticks_b[0].joint_commands.tick, 1);
+    assert_eq!(ticks_b[0].time_ns, 10_000_000);
     assert_eq!(ticks_a.len(), 400);
     assert_eq!(ticks_b.len(), 400);
     for (i, (x, y)) in ticks_a.iter().zip(&ticks_b).enumerate() {
@@ -184,4 +231,196 @@ fn calibration_moves_one_servo_on_the_robot_and_saves_what_was_found() {
     assert_eq!((femur.zero_deg, femur.min_deg), (161.5, 20.0));
     assert_eq!(femur.max_deg, servo.max_deg);
     assert_eq!(femur.home_deg, servo.home_deg);
+}
+
+fn tcp_robot(addr: std::net::SocketAddr) -> VirtualRobot {
+    VirtualRobot::spawn(Options {
+        transport: Transport::Tcp(addr),
+        ..Options::default()
+    })
+    .unwrap()
+}
+
+/// Runs the window's robot loop (as `app.rs` does: every telemetry frame into the log at the
+/// robot's time) until `ticks` telemetry frames came after the first one `begins` accepts.
+fn log_like_the_window(
+    session: &mut RobotSession,
+    log: &mut LogSession,
+    ticks: usize,
+    begins: impl Fn(&quadwalk_link::Telemetry) -> bool,
+) {
+    let until = Instant::now() + Duration::from_secs(20);
+    let mut seen = 0;
+    while seen < ticks {
+        assert!(
+            Instant::now() < until,
+            "{seen} of {ticks} ticks within 20 s"
+        );
+        session.update(
+            Instant::now(),
+            &quadwalk_core::Command::STAND,
+            |t, acked| {
+                if seen > 0 || begins(t) {
+                    seen += 1;
+                }
+                log.record(t.time_us.saturating_mul(1_000), acked, &t.tick)
+                    .unwrap();
+            },
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn a_window_log_across_a_robot_reboot_never_goes_back_in_time() {
+    let robot = tcp_robot("127.0.0.1:0".parse().unwrap());
+    let quadwalk_virtual::Endpoint::Tcp(addr) = robot.endpoint().clone() else {
+        panic!("a TCP endpoint");
+    };
+    let default = quadwalk_model::Robot::default_robot();
+    let dir = tempfile::tempdir().unwrap();
+    let mut log = LogSession::new(
+        LogRobot {
+            name: default.name.clone(),
+            urdf: default.urdf.clone(),
+            calibration: default.calibration.clone(),
+        },
+        default.config,
+        dir.path().to_owned(),
+        Some(dir.path().join("first.mcap")),
+    );
+    log.start().unwrap();
+    let mut session =
+        RobotSession::connect(Port::parse(&format!("tcp:{addr}")), &default.config).unwrap();
+    // A second of the robot's life, then it reboots (a new robot on the port: its clock and
+    // steps start again from zero) while the window keeps logging.
+    log_like_the_window(&mut session, &mut log, 100, |_| true);
+    let before = session.telemetry().unwrap().time_us;
+    robot.stop().unwrap();
+    let robot = tcp_robot(addr);
+    log_like_the_window(&mut session, &mut log, 50, |t| t.time_us < before);
+    log.stop().unwrap();
+    robot.stop().unwrap();
+
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort_by_key(|p| p != &dir.path().join("first.mcap"));
+    assert_eq!(files.len(), 2, "one log per robot session: {files:?}");
+    let times: Vec<Vec<u64>> = files
+        .iter()
+        .map(|f| {
+            let reader = LogReader::open(f).unwrap();
+            assert!(reader.is_complete(), "{}", f.display());
+            reader.ticks().map(|t| t.unwrap().time_ns).collect()
+        })
+        .collect();
+    for (file, t) in files.iter().zip(&times) {
+        assert!(
+            t.windows(2).all(|w| w[0] < w[1]),
+            "{}: the time goes back",
+            file.display()
+        );
+    }
+    assert!(times[0].len() >= 100 && times[1].len() >= 50);
+    assert!(
+        times[1][0] < times[0][times[0].len() - 1],
+        "the second log begins at the rebooted robot's clock"
+    );
+}
+
+fn fails_with_usage(args: &[String], expected: &str) {
+    let out: Output = Command::new(VIEWER).args(args).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{args:?}: {stderr}");
+    assert!(stderr.contains(expected), "{args:?}: {stderr}");
+}
+
+#[test]
+fn a_port_that_is_not_there_fails_at_once_with_exit_code_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = write_script(dir.path(), "walk.toml", SCRIPT);
+    let mcap = dir.path().join("out.mcap");
+    let nowhere = dir.path().join("ttyNONE").display().to_string();
+    let expected = format!("--serial {nowhere}: no such port");
+    // A scripted run, and the window (which fails before it opens: no display needed).
+    fails_with_usage(&script_args(&script, &mcap, Some(&nowhere)), &expected);
+    fails_with_usage(&["--serial".to_owned(), nowhere.clone()], &expected);
+    assert!(!mcap.exists(), "no log without a robot");
+}
+
+#[test]
+fn a_script_whose_settings_differ_from_the_robots_is_refused_with_exit_code_2() {
+    let robot = VirtualRobot::spawn(Options::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let with_settings = SCRIPT.replacen(
+        "[[command]]",
+        "[settings]\nstance_fraction = 0.9\n[[command]]",
+        1,
+    );
+    let script = write_script(dir.path(), "walk.toml", &with_settings);
+    let robots = quadwalk_model::Robot::default_robot()
+        .config
+        .gait
+        .stance_fraction;
+    let line = SCRIPT.lines().position(|l| l == "[[command]]").unwrap() + 2;
+    fails_with_usage(
+        &script_args(
+            &script,
+            &dir.path().join("out.mcap"),
+            Some(&robot.endpoint().port_name()),
+        ),
+        &format!(
+            "walk.toml:{line}: settings.stance_fraction = 0.9 differs from the robot's {robots}: a script's [settings] cannot be sent to a robot"
+        ),
+    );
+    robot.stop().unwrap();
+}
+
+#[test]
+fn sigterm_finishes_the_log_of_a_script_on_the_robot() {
+    let robot = VirtualRobot::spawn(Options::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let long = SCRIPT.replacen("duration = 4.0", "duration = 600.0", 1);
+    let script = write_script(dir.path(), "long.toml", &long);
+    let mcap = dir.path().join("robot.mcap");
+    let child = Command::new(VIEWER)
+        .args(script_args(
+            &script,
+            &mcap,
+            Some(&robot.endpoint().port_name()),
+        ))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Logging: the recorder flushes a chunk every second of recorded time.
+    let until = Instant::now() + Duration::from_secs(30);
+    while std::fs::metadata(&mcap).map_or(0, |m| m.len()) < 20_000 {
+        assert!(Instant::now() < until, "no log written within 30 s");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let reader = LogReader::open(&mcap).unwrap();
+    assert!(reader.is_complete(), "the log has its summary and footer");
+    let ticks: Vec<u64> = reader
+        .ticks()
+        .map(|t| t.unwrap().joint_commands.tick)
+        .collect();
+    assert!(ticks.len() >= 100, "{} ticks", ticks.len());
+    assert!(ticks.iter().copied().eq(1..=ticks.len() as u64));
+    robot.stop().unwrap();
 }
