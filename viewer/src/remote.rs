@@ -579,3 +579,25 @@ impl Calibration {
         Ok(new)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn before_the_robot_answers_the_session_stands_without_an_error_and_says_what_it_waits_for() {
+        let session =
+            RobotSession::connect(Port::parse("/nonexistent/ttyQW"), &RobotConfig::SEED).unwrap();
+        assert_eq!(session.last().error, None);
+        assert_eq!(session.last().state, BodyState::Standing);
+        assert!(session.telemetry().is_none());
+        assert!(
+            session
+                .health
+                .summary()
+                .starts_with("waiting for the robot on /nonexistent/ttyQW"),
+            "{}",
+            session.health.summary()
+        );
+    }
+}
