@@ -108,6 +108,45 @@ struct App {
     hud_drawn: Option<(Instant, Viewport)>,
     /// An input event asks for a HUD redraw.
     hud_dirty: bool,
+    /// `QUADWALK_HUD_WIDGETS`: where each HUD pass writes its widgets (tests click by name).
+    widgets_to: Option<std::path::PathBuf>,
+}
+
+/// The environment variable naming a file where every HUD pass writes the HUD's widgets, one
+/// per line: `role x0 y0 x1 y1 name`, in window pixels, from egui's accessibility tree. It lets
+/// a test (or a screen-reader-less user) find a button by its name and click it.
+pub const WIDGETS_ENV: &str = "QUADWALK_HUD_WIDGETS";
+
+/// Writes the widgets of one HUD pass to `path` (whole: a reader never sees half a pass).
+fn write_widgets(
+    path: &std::path::Path,
+    tree: &egui::accesskit::TreeUpdate,
+    pixels_per_point: f32,
+) -> Result<(), String> {
+    use std::fmt::Write as _;
+    let mut text = String::new();
+    let ppp = f64::from(pixels_per_point);
+    for (_, node) in &tree.nodes {
+        let number = node.numeric_value().map(|v| format!("{v}"));
+        let name = node.label().or(node.value()).or(number.as_deref());
+        let (Some(name), Some(b)) = (name, node.bounds()) else {
+            continue;
+        };
+        let _ = writeln!(
+            text,
+            "{:?} {:.0} {:.0} {:.0} {:.0} {}",
+            node.role(),
+            b.x0 * ppp,
+            b.y0 * ppp,
+            b.x1 * ppp,
+            b.y1 * ppp,
+            name.replace('\n', " ")
+        );
+    }
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text)
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|e| format!("cannot write the HUD's widgets to {}: {e}", path.display()))
 }
 
 /// Runs the window until Esc, close or Ctrl-C. Returns the benchmark report, if one was asked.
@@ -142,6 +181,7 @@ pub fn run(source: Source, options: WindowOptions) -> Result<Option<String>, Str
         hud_visible: true,
         hud_drawn: None,
         hud_dirty: true,
+        widgets_to: std::env::var_os(WIDGETS_ENV).map(std::path::PathBuf::from),
     };
     app.hud_visible = !app.options.no_hud;
     if let Source::Live { log, .. } | Source::Robot { log, .. } = &mut app.source {
@@ -238,6 +278,9 @@ impl App {
             None,
             Some(max_side),
         );
+        if self.widgets_to.is_some() {
+            egui.egui_ctx().enable_accesskit();
+        }
         self.gpu_name = gpu.describe();
         self.gfx = Some(Gfx {
             window,
@@ -475,7 +518,6 @@ impl App {
             gpu: &self.gpu_name,
             history: &self.history,
         };
-        let raw = gfx.egui.take_egui_input(&gfx.window);
         let full_viewport = [0.0, 0.0, gfx.config.width as f32, gfx.config.height as f32];
         let due = self.hud_dirty
             || self
@@ -488,6 +530,10 @@ impl App {
         let (viewport, mut hud_frame) = if let Some(v) = cached {
             (v, None)
         } else if self.hud_visible {
+            // egui-winit gathers every event since the last HUD pass: none is lost between
+            // passes. The keyboard belongs to the robot (see `hud::pointer_input`).
+            let raw = hud::pointer_input(gfx.egui.take_egui_input(&gfx.window));
+            self.hud_dirty = false;
             let ctx = gfx.egui.egui_ctx().clone();
             let mut mode = match &mut self.source {
                 Source::Live { controls, .. } => HudMode::Live(controls),
@@ -510,10 +556,21 @@ impl App {
                     },
                 ),
             };
-            let (result, full) = hud::run(&ctx, raw, &info, &mut mode);
+            let (result, mut full) = hud::run(&ctx, raw, &info, &mut mode);
+            let ppp = full.pixels_per_point;
+            if let (Some(path), Some(tree)) = (
+                self.widgets_to.as_deref(),
+                full.platform_output.accesskit_update.take(),
+            ) {
+                write_widgets(path, &tree, ppp)?;
+            }
+            // egui asks for another pass at once after a click or during an animation.
+            self.hud_dirty |= full
+                .viewport_output
+                .get(&egui::ViewportId::ROOT)
+                .is_some_and(|v| v.repaint_delay.is_zero());
             gfx.egui
                 .handle_platform_output(&gfx.window, full.platform_output);
-            let ppp = full.pixels_per_point;
             let hud_frame = HudFrame {
                 primitives: ctx.tessellate(full.shapes, ppp),
                 textures: full.textures_delta,
@@ -527,9 +584,10 @@ impl App {
             }
             let viewport = result.scene_rect.map(|v| v * ppp);
             self.hud_drawn = Some((now, viewport));
-            self.hud_dirty = false;
             (viewport, Some(hud_frame))
         } else {
+            // Hidden: what egui gathered is of no use.
+            drop(gfx.egui.take_egui_input(&gfx.window));
             (full_viewport, None)
         };
 
@@ -622,17 +680,43 @@ impl ApplicationHandler for App {
         let Some(gfx) = self.gfx.as_mut() else {
             return;
         };
-        let response = gfx.egui.on_window_event(&gfx.window, &event);
+        if let WindowEvent::CursorMoved { position, .. } = &event {
+            let to = (position.x, position.y);
+            if let (Some((x, y)), Some(button)) = (self.cursor.replace(to), self.dragging) {
+                let (dx, dy) = ((to.0 - x) as f32, (to.1 - y) as f32);
+                match button {
+                    MouseButton::Left => self.camera.orbit(dx, dy),
+                    MouseButton::Right | MouseButton::Middle => self.camera.pan(dx, dy),
+                    _ => {}
+                }
+            }
+        }
+        // egui sees every event (it keeps them until the next HUD pass); the keys also always
+        // reach the controls below, whatever egui has focused.
+        let _ = gfx.egui.on_window_event(&gfx.window, &event);
         let ctx = gfx.egui.egui_ctx();
-        let egui_keyboard = ctx.egui_wants_keyboard_input();
-        let egui_pointer = ctx.is_pointer_over_egui() || ctx.egui_is_using_pointer();
-        // Redraw the HUD now when the event may change it (the scene alone does not).
-        // (Not on key repeats: X repeats a held key many times a second.)
-        let hud_event = (response.consumed && !matches!(event, WindowEvent::KeyboardInput { .. }))
-            || egui_pointer
-            || matches!(&event, WindowEvent::KeyboardInput { event: k, .. } if !k.repeat)
-            || matches!(event, WindowEvent::Resized(_) | WindowEvent::Focused(_));
-        self.hud_dirty |= hud_event;
+        // Over the HUD: outside the 3D view it leaves, or over one of egui's popups.
+        let outside_scene = self.hud_visible
+            && self
+                .cursor
+                .zip(self.hud_drawn)
+                .is_some_and(|((x, y), (_, [vx, vy, vw, vh]))| {
+                    let (x, y) = (x as f32, y as f32);
+                    x < vx || y < vy || x >= vx + vw || y >= vy + vh
+                });
+        let over_hud = outside_scene || ctx.is_pointer_over_egui() || ctx.egui_is_using_pointer();
+        // Redraw the HUD at once when the event may change it (the scene alone does not);
+        // not on key repeats: X repeats a held key many times a second.
+        self.hud_dirty |= match &event {
+            WindowEvent::KeyboardInput { event: k, .. } => !k.repeat,
+            WindowEvent::CursorMoved { .. }
+            | WindowEvent::MouseInput { .. }
+            | WindowEvent::MouseWheel { .. } => over_hud,
+            WindowEvent::CursorLeft { .. } | WindowEvent::Resized(_) | WindowEvent::Focused(_) => {
+                true
+            }
+            _ => false,
+        };
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
             WindowEvent::Resized(size) => {
@@ -648,7 +732,7 @@ impl ApplicationHandler for App {
                 }
             }
             WindowEvent::KeyboardInput { event, .. } => {
-                if event.repeat || (egui_keyboard && response.consumed) {
+                if event.repeat {
                     return;
                 }
                 if let PhysicalKey::Code(code) = event.physical_key {
@@ -657,22 +741,11 @@ impl ApplicationHandler for App {
             }
             WindowEvent::MouseInput { state, button, .. } => {
                 self.dragging = match state {
-                    ElementState::Pressed if !egui_pointer => Some(button),
+                    ElementState::Pressed if !over_hud => Some(button),
                     _ => None,
                 };
             }
-            WindowEvent::CursorMoved { position, .. } => {
-                if let (Some((x, y)), Some(button)) = (self.cursor, self.dragging) {
-                    let (dx, dy) = ((position.x - x) as f32, (position.y - y) as f32);
-                    match button {
-                        MouseButton::Left => self.camera.orbit(dx, dy),
-                        MouseButton::Right | MouseButton::Middle => self.camera.pan(dx, dy),
-                        _ => {}
-                    }
-                }
-                self.cursor = Some((position.x, position.y));
-            }
-            WindowEvent::MouseWheel { delta, .. } if !egui_pointer => {
+            WindowEvent::MouseWheel { delta, .. } if !over_hud => {
                 let steps = match delta {
                     MouseScrollDelta::LineDelta(_, y) => y,
                     MouseScrollDelta::PixelDelta(p) => p.y as f32 / 40.0,

@@ -10,7 +10,7 @@ use crate::input::{Controls, KEY_HELP};
 use crate::replay::Player;
 use crate::telemetry::History;
 use egui::{Color32, RichText};
-use egui_plot::{Legend, Line, Plot, PlotPoints};
+use egui_plot::{Line, Plot, PlotPoints};
 use quadwalk_core::{Joint, LegId, TickOutput};
 
 /// Width of the left panel, points.
@@ -133,13 +133,13 @@ pub fn show(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &mut HudMode<'_>) -> Hu
 fn status(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &HudMode<'_>) -> bool {
     let out = info.out;
     ui.heading("quadwalk");
+    wrapped_row(ui, "source", info.source);
     egui::Grid::new("status").num_columns(2).show(ui, |ui| {
         let row = |ui: &mut egui::Ui, k: &str, v: String| {
             ui.label(k);
             ui.monospace(v);
             ui.end_row();
         };
-        row(ui, "source", info.source.to_owned());
         row(ui, "gait", out.gait.name().to_owned());
         row(ui, "state", out.state.name().to_owned());
         if let HudMode::Live(c) | HudMode::Robot(c, _) = mode {
@@ -176,40 +176,76 @@ fn status(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &HudMode<'_>) -> bool {
         let p = out.world_from_body.translation.vector;
         row(ui, "position", format!("{:+.3} {:+.3} m", p.x, p.y));
         row(ui, "fps", format!("{:.0}", info.fps));
-        row(ui, "gpu", info.gpu.to_owned());
     });
+    // Long values (paths, the GPU's name) wrap below their key rather than widen the panel.
+    for (key, value) in [("gpu", info.gpu), ("log", info.log)] {
+        wrapped_row(ui, key, value);
+    }
     let mut toggle = false;
-    ui.horizontal(|ui| {
-        ui.label("log");
-        ui.monospace(info.log);
-    });
     if matches!(mode, HudMode::Live(_) | HudMode::Robot(..))
         && ui.button("start / stop log (L)").clicked()
     {
         toggle = true;
     }
     let s = &out.steering;
-    ui.label(
-        RichText::new(format!(
-            "steering  fwd {:+.2} left {:+.2} turn {:+.2}\n          height {:+.2} roll {:+.2} pitch {:+.2} yaw {:+.2}\n          speed {:.2} m/s",
-            s.forward, s.left, s.turn, s.height, s.roll, s.pitch, s.yaw, s.speed_mps
-        ))
-        .monospace()
-        .small(),
+    ui.add(
+        egui::Label::new(
+            RichText::new(format!(
+                "steering  fwd {:+.2} left {:+.2} turn {:+.2}\n          height {:+.2} roll {:+.2} pitch {:+.2} yaw {:+.2}\n          speed {:.2} m/s",
+                s.forward, s.left, s.turn, s.height, s.roll, s.pitch, s.yaw, s.speed_mps
+            ))
+            .monospace()
+            .small(),
+        )
+        .wrap(),
     );
     if let Some(e) = &out.error {
-        ui.colored_label(CLAMP_RED, format!("rejected: {e}"));
+        ui.add(egui::Label::new(RichText::new(format!("rejected: {e}")).color(CLAMP_RED)).wrap());
     }
     toggle
 }
 
+/// Width of the key column of the HUD's key–value rows, points.
+const KEY_WIDTH: f32 = 47.0;
+
+/// A key and a value that wraps within the panel (paths, names, long help).
+fn wrapped_row(ui: &mut egui::Ui, key: &str, value: &str) {
+    wrapped_row_with(
+        ui,
+        KEY_WIDTH,
+        RichText::new(key),
+        RichText::new(value).monospace(),
+    );
+}
+
+fn wrapped_row_with(ui: &mut egui::Ui, key_width: f32, key: RichText, value: RichText) {
+    ui.horizontal_top(|ui| {
+        ui.allocate_ui_with_layout(
+            egui::vec2(key_width, 0.0),
+            egui::Layout::left_to_right(egui::Align::Min),
+            |ui| {
+                ui.set_min_width(key_width);
+                ui.label(key);
+            },
+        );
+        ui.add(egui::Label::new(value).wrap());
+    });
+}
+
 /// The link, the robot's events and the calibration panel.
 fn robot_panel(ui: &mut egui::Ui, panel: &mut RobotPanel<'_>) {
-    ui.label(RichText::new(format!("robot on {}", panel.port)).strong());
-    ui.label(format!("phase: {}", panel.phase.unwrap_or("unknown")));
-    ui.label(RichText::new(&panel.health).monospace().small());
+    let wrap = |ui: &mut egui::Ui, text: RichText| ui.add(egui::Label::new(text).wrap());
+    wrap(
+        ui,
+        RichText::new(format!("robot on {}", panel.port)).strong(),
+    );
+    wrap(
+        ui,
+        RichText::new(format!("phase: {}", panel.phase.unwrap_or("unknown"))),
+    );
+    wrap(ui, RichText::new(&panel.health).monospace().small());
     for line in &panel.events {
-        ui.label(RichText::new(line).small());
+        wrap(ui, RichText::new(line).small());
     }
     egui::CollapsingHeader::new("calibrate servos")
         .default_open(false)
@@ -285,7 +321,7 @@ fn calibration_panel(ui: &mut egui::Ui, panel: &mut RobotPanel<'_>) {
         }
     });
     if !c.status.is_empty() {
-        ui.label(RichText::new(&c.status).small());
+        ui.add(egui::Label::new(RichText::new(&c.status).small()).wrap());
     }
 }
 
@@ -396,13 +432,9 @@ fn help(ui: &mut egui::Ui, mode: &HudMode<'_>) {
     } else {
         KEY_HELP
     };
-    egui::Grid::new("help").num_columns(2).show(ui, |ui| {
-        for (k, v) in keys {
-            ui.monospace(*k);
-            ui.label(*v);
-            ui.end_row();
-        }
-    });
+    for (k, v) in keys {
+        wrapped_row_with(ui, 96.0, RichText::new(*k).monospace(), RichText::new(*v));
+    }
 }
 
 /// Most points per plotted line (the history is decimated to it: tessellating thousands of
@@ -413,11 +445,14 @@ fn plots(ui: &mut egui::Ui, history: &History) {
     let step = history.samples().len().div_ceil(MAX_PLOT_POINTS).max(1);
     let width = ui.available_width();
     let height = ui.available_height();
+    // Names a plot for screen readers (and the window tests, which find it by name).
+    let name = |response: &egui::Response, name: &'static str| {
+        response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Figure, true, name));
+    };
     ui.horizontal(|ui| {
-        Plot::new("joint angles")
-            .width(width * 0.62)
+        let joints = Plot::new("joint angles")
+            .width(width * 0.52)
             .height(height)
-            .legend(Legend::default())
             .allow_drag(false)
             .allow_zoom(false)
             .allow_scroll(false)
@@ -433,16 +468,15 @@ fn plots(ui: &mut egui::Ui, history: &History) {
                             .collect();
                         plot.line(
                             Line::new(leg.joint_name(joint), points)
-                                .color(
-                                    leg_color32(leg)
-                                        .gamma_multiply([1.0, 0.75, 0.5][joint.index()]),
-                                )
+                                .color(joint_color32(leg, joint))
                                 .width(1.2),
                         );
                     }
                 }
             });
-        Plot::new("margin")
+        name(&joints.response, "joint angles plot");
+        legend(ui);
+        let margin = Plot::new("margin")
             .width(ui.available_width())
             .height(height)
             .allow_drag(false)
@@ -462,6 +496,36 @@ fn plots(ui: &mut egui::Ui, history: &History) {
                         .color(Color32::LIGHT_GREEN)
                         .width(1.5),
                 );
+            });
+        name(&margin.response, "stability margin plot");
+    });
+}
+
+/// A joint's line colour: its leg's colour, darker from coax to tibia.
+fn joint_color32(leg: LegId, joint: Joint) -> Color32 {
+    leg_color32(leg).gamma_multiply([1.0, 0.75, 0.5][joint.index()])
+}
+
+/// The joint plot's legend, beside the plot rather than over its lines: every joint's name in
+/// its line's colour, a row per leg.
+fn legend(ui: &mut egui::Ui) {
+    ui.vertical(|ui| {
+        ui.add_space(4.0);
+        egui::Grid::new("joint legend")
+            .num_columns(3)
+            .spacing([6.0, 2.0])
+            .show(ui, |ui| {
+                for leg in LegId::ALL {
+                    for joint in Joint::ALL {
+                        ui.label(
+                            RichText::new(leg.joint_name(joint))
+                                .monospace()
+                                .small()
+                                .color(joint_color32(leg, joint)),
+                        );
+                    }
+                    ui.end_row();
+                }
             });
     });
 }
@@ -484,6 +548,25 @@ pub fn run(
     (result, output)
 }
 
+/// The window's input for a HUD pass, less the keyboard. The HUD has no text field, and the
+/// keys belong to the robot: Space must stop it whatever has focus, so egui never sees a key —
+/// Tab cannot move its focus, Space or Enter cannot press a focused button, arrows cannot move
+/// a focused slider, and Esc is never spent on clearing a focus.
+pub fn pointer_input(mut input: egui::RawInput) -> egui::RawInput {
+    input.events.retain(|e| {
+        !matches!(
+            e,
+            egui::Event::Key { .. }
+                | egui::Event::Text(_)
+                | egui::Event::Copy
+                | egui::Event::Cut
+                | egui::Event::Paste(_)
+                | egui::Event::Ime(_)
+        )
+    });
+    input
+}
+
 /// Raw input for an offscreen frame of `width` × `height` pixels at 1 pixel per point.
 pub fn offscreen_input(width: u32, height: u32, time_s: f64) -> egui::RawInput {
     egui::RawInput {
@@ -501,6 +584,34 @@ pub fn offscreen_input(width: u32, height: u32, time_s: f64) -> egui::RawInput {
 mod tests {
     use super::*;
     use quadwalk_core::{Body, Command, RobotConfig};
+
+    #[test]
+    fn the_hud_never_sees_a_key() {
+        let key = |key| egui::Event::Key {
+            key,
+            physical_key: None,
+            pressed: true,
+            repeat: false,
+            modifiers: egui::Modifiers::NONE,
+        };
+        let mut input = offscreen_input(640, 480, 0.0);
+        input.events = vec![
+            key(egui::Key::Tab),
+            egui::Event::PointerMoved(egui::pos2(10.0, 10.0)),
+            key(egui::Key::Space),
+            egui::Event::Text(" ".to_owned()),
+            egui::Event::PointerButton {
+                pos: egui::pos2(10.0, 10.0),
+                button: egui::PointerButton::Primary,
+                pressed: true,
+                modifiers: egui::Modifiers::NONE,
+            },
+        ];
+        let events = pointer_input(input).events;
+        assert_eq!(events.len(), 2, "{events:?}");
+        assert!(matches!(events[0], egui::Event::PointerMoved(_)));
+        assert!(matches!(events[1], egui::Event::PointerButton { .. }));
+    }
 
     #[test]
     fn the_hud_leaves_the_scene_its_rectangle_and_draws_without_a_gpu() {

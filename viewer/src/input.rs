@@ -12,13 +12,16 @@
 //! | Z / C         | yaw left / right (held, integrating)                      |
 //! | 1–6           | gait ([`Gait::NAMED`] order)                              |
 //! | Space         | stop and stand (posture kept)                             |
-//! | H             | home (servos to their home degrees)                       |
+//! | H             | home (servos to their home degrees; the posture levels)   |
 //! | L             | start / stop the log                                      |
 //! | Esc           | quit                                                      |
 //!
 //! Motion keys are momentary; posture keys integrate and the posture stays when they are
-//! released (the HUD sliders show and set the same values). The core slews every input, so a
-//! key press never jerks the robot.
+//! released (the HUD sliders show and set the same values). Space and H forget the keys held
+//! at that moment, so a key still down after a stop does not start the robot again: only a new
+//! press does. H also levels the posture (the robot goes home, and the sliders show what it
+//! will do when it walks again). The core slews every input, so a key press never jerks the
+//! robot.
 
 use quadwalk_core::{Command, Gait, Mode, Steering};
 
@@ -154,7 +157,7 @@ pub const KEY_HELP: &[(&str, &str)] = &[
     ("Z / C", "yaw"),
     ("1-6", "walk trot pace canter jack-sparrow bound"),
     ("Space", "stop, stand"),
-    ("H", "home"),
+    ("H", "home, level posture"),
     ("L", "start / stop log"),
     ("Esc", "quit"),
     ("Tab", "hide / show the HUD"),
@@ -223,12 +226,13 @@ impl Controls {
                 None
             }
             Key::Space if pressed => {
-                self.stop_motion();
+                self.release_all();
                 self.mode = Mode::Stand;
                 None
             }
             Key::H if pressed => {
-                self.stop_motion();
+                self.release_all();
+                self.level_posture();
                 self.mode = Mode::Home;
                 None
             }
@@ -239,10 +243,26 @@ impl Controls {
         }
     }
 
-    /// Releases every held key (the window lost focus: no key stays stuck down).
+    /// Releases every held key (the window lost focus, or Space or H stopped the robot): no
+    /// key stays stuck down, and motion stops.
     pub fn release_all(&mut self) {
         self.held = 0;
         self.stop_motion();
+    }
+
+    /// Height, roll, pitch, yaw and shift back to neutral; speed, ramp and slew stay.
+    fn level_posture(&mut self) {
+        let s = &mut self.steering;
+        for v in [
+            &mut s.height,
+            &mut s.roll,
+            &mut s.pitch,
+            &mut s.yaw,
+            &mut s.shift_x,
+            &mut s.shift_y,
+        ] {
+            *v = 0.0;
+        }
     }
 
     fn stop_motion(&mut self) {
@@ -382,6 +402,59 @@ mod tests {
         press(&mut c, Key::D);
         assert_eq!(c.command().mode, Mode::Walk);
         assert_eq!(c.command().steering.left, -1.0);
+    }
+
+    #[test]
+    fn a_key_held_through_a_stop_does_not_start_the_robot_again() {
+        for stop in [Key::Space, Key::H] {
+            let mut c = Controls::default();
+            press(&mut c, Key::W);
+            press(&mut c, Key::R);
+            c.update(0.5);
+            press(&mut c, stop);
+            assert_eq!(c.command().steering.forward, 0.0, "{stop:?}");
+            // W is still down; turning now must not bring forward back.
+            press(&mut c, Key::Q);
+            assert_eq!(c.command().steering.forward, 0.0, "{stop:?}");
+            assert_eq!(c.command().steering.turn, 1.0, "{stop:?}");
+            c.key(Key::Q, false);
+            c.key(Key::W, false);
+            c.update(0.5);
+            let height = c.command().steering.height;
+            assert!(!c.is_held(Key::R), "{stop:?}");
+            if stop == Key::H {
+                assert_eq!(height, 0.0, "home levels the posture");
+            } else {
+                assert!(
+                    (height - 0.5).abs() < 1e-6,
+                    "stand keeps the posture: {height}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn home_levels_the_posture_and_keeps_the_speed() {
+        let mut c = Controls::default();
+        c.steering.speed_mps = 0.2;
+        for k in [Key::R, Key::Up, Key::Left, Key::Z] {
+            press(&mut c, k);
+        }
+        c.update(0.3);
+        press(&mut c, Key::H);
+        assert_eq!(
+            c.steering,
+            Steering {
+                speed_mps: 0.2,
+                ..Steering::STAND
+            }
+        );
+        // The next walk starts from the level posture the sliders show.
+        press(&mut c, Key::W);
+        c.update(0.1);
+        let s = c.command().steering;
+        assert_eq!((s.height, s.pitch, s.roll, s.yaw), (0.0, 0.0, 0.0, 0.0));
+        assert_eq!(c.command().mode, Mode::Walk);
     }
 
     #[test]
