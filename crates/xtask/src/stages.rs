@@ -94,7 +94,7 @@ pub const STAGES: &[Stage] = &[
     },
     Stage {
         name: "firmware",
-        title: "firmware: fmt, clippy, release build for the Teensy 4, hex, flash and RAM use",
+        title: "firmware: fmt, clippy, release build for the Teensy 4, hex, flash and RAM use; `cargo flash` without a board gives up",
         run: firmware,
     },
     Stage {
@@ -278,7 +278,61 @@ fn firmware(ctx: &Ctx) -> Result<(), Error> {
         .dir(&dir)
         .env("CARGO_TARGET_DIR", &target)
         .arg("build-hex.sh")
-        .run()
+        .run()?;
+    flash_without_board(ctx, &dir, &target)
+}
+
+/// `cargo flash` with no Teensy there: a stand-in `teensy_loader_cli` that, like the real one
+/// with `-w`, waits for a board that never comes. The runner must give up after `--wait=1` with
+/// its message (exit 1) and must have written the hex where `build-hex.sh` and the README put
+/// it, `<target>/quadwalk-firmware.hex`.
+fn flash_without_board(ctx: &Ctx, dir: &Path, target: &Path) -> Result<(), Error> {
+    let bin = target.join("no-board-bin");
+    let loader = bin.join("teensy_loader_cli");
+    let hex = target.join("quadwalk-firmware.hex");
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let _ = std::fs::remove_file(&hex);
+        std::fs::create_dir_all(&bin)
+            .and_then(|()| std::fs::write(&loader, "#!/bin/sh\nexec sleep 120\n"))
+            .and_then(|()| {
+                std::fs::set_permissions(&loader, std::fs::Permissions::from_mode(0o755))
+            })
+            .map_err(|e| Error::Msg(format!("cannot write {}: {e}", loader.display())))?;
+    }
+    let mut path = OsString::from(&bin);
+    path.push(":");
+    path.push(std::env::var_os("PATH").unwrap_or_default());
+    let start = Instant::now();
+    let out = ctx
+        .cargo()
+        .dir(dir)
+        .env("CARGO_TARGET_DIR", target)
+        .env("PATH", path)
+        .args(["flash", "--", "--wait=1"])
+        .probe()?;
+    let took = start.elapsed();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    eprint!("{}{stderr}", String::from_utf8_lossy(&out.stdout));
+    if out.status.code() != Some(1) || !stderr.contains("no Teensy in bootloader mode after 1 s") {
+        return Err(Error::Msg(format!(
+            "`cargo flash` without a board: expected exit 1 and the no-Teensy message, got {}",
+            out.status
+        )));
+    }
+    if took > Duration::from_secs(30) {
+        return Err(Error::Msg(format!(
+            "`cargo flash --wait=1` without a board took {}",
+            format_duration(took)
+        )));
+    }
+    if !hex.is_file() {
+        return Err(Error::Msg(format!(
+            "`cargo flash` did not write {}",
+            hex.display()
+        )));
+    }
+    Ok(())
 }
 
 /// The core on an emulated Cortex-M7, built as the firmware is (`target-cpu=cortex-m7`): the
