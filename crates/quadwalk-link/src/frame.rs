@@ -21,7 +21,7 @@ use serde::de::DeserializeOwned;
 /// postcard encoding of [`crate::HostMessage`], [`crate::Report`] and every type they hold,
 /// the core's included) must change it; `tests/golden.rs` holds the encoding of known messages
 /// so such a change cannot slip through.
-pub const VERSION: u8 = 1;
+pub const VERSION: u8 = 2;
 
 /// The longest packet (version, message and CRC, before COBS) either side sends or accepts,
 /// bytes. The largest message, [`crate::Report::Telemetry`], takes at most 756 (every integer

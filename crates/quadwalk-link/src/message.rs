@@ -69,6 +69,13 @@ pub enum Action {
     /// Leave the safe state (after a fault or [`Action::Disarm`]) or calibration: the boot runs
     /// again (attach → home → walking position).
     Arm,
+    /// Start the motion core over where the robot stands: from the next control step the body
+    /// is a fresh `quadwalk_core::Body::new` — standing in the walking position, its world pose
+    /// at the origin, its tick count at 0, the held command a stand — as a host run starts, so
+    /// that a script played from there runs the very ticks its host run does. Only while
+    /// [`Phase::Ready`] ([`Rejection::NotReady`]) and standing still where a fresh body stands,
+    /// every joint within a degree ([`Rejection::NotStanding`]): the servos do not move.
+    ResetBody,
 }
 
 /// One robot → host message.
@@ -253,6 +260,8 @@ pub enum Rejection {
     ScheduleFull,
     /// The servo degrees are not finite or outside the servo's range.
     ServoRange,
+    /// [`Action::ResetBody`] needs the body standing still in the walking position.
+    NotStanding,
 }
 
 impl core::fmt::Display for Rejection {
@@ -263,6 +272,9 @@ impl core::fmt::Display for Rejection {
             Rejection::NotSafe => f.write_str("not in a fault, disarmed or calibrating"),
             Rejection::ScheduleFull => f.write_str("too many scheduled commands"),
             Rejection::ServoRange => f.write_str("servo degrees outside the servo's range"),
+            Rejection::NotStanding => f.write_str(
+                "not standing still in the walking position (stand in the default posture first)",
+            ),
         }
     }
 }

@@ -58,9 +58,9 @@ fn pinned_crc<M: Serialize + DeserializeOwned + PartialEq + Debug>(
 }
 
 #[test]
-fn the_version_is_1() {
+fn the_version_is_2() {
     // Bumping VERSION changes every frame below: update them together.
-    assert_eq!(VERSION, 1);
+    assert_eq!(VERSION, 2);
 }
 
 #[test]
@@ -71,10 +71,10 @@ fn ping() {
             host_time_us: 1_000_000,
         },
     };
-    // 03 COBS: the next zero is 3 bytes on | 01 VERSION | 01 seq 1 | (00) Request::Ping |
+    // 03 COBS: the next zero is 3 bytes on | 02 VERSION | 01 seq 1 | (00) Request::Ping |
     // 08 COBS: no zero in the next 7 bytes | c0 84 3d host_time_us 1 000 000 (varint) |
-    // a8 dc d6 d1 CRC-32 0xd1d6dca8 of 01 01 00 c0 84 3d | 00 delimiter.
-    pinned(&ping, "03010108c0843da8dcd6d100");
+    // 06 ae 42 57 CRC-32 0x5742ae06 of 02 01 00 c0 84 3d | 00 delimiter.
+    pinned(&ping, "03020108c0843d06ae425700");
 }
 
 #[test]
@@ -89,8 +89,8 @@ fn stand_at_a_step() {
     pinned(
         &stand,
         concat!(
-            "0501ac0201010101010101010101010101010101010101010101010101010101",
-            "010101010101010109cdcc4c3e0ad7233e01038040010801f40337a598d400",
+            "0502ac0201010101010101010101010101010101010101010101010101010101",
+            "010101010101010109cdcc4c3e0ad7233e01038040010801f4039bd367fd00",
         ),
     );
 }
@@ -115,9 +115,9 @@ fn a_custom_gait_now() {
     pinned(
         &custom,
         concat!(
-            "040102010101023f01010101010380be01010101010101010101010101010101",
+            "040202010101023f01010101010380be01010101010101010101010101010101",
             "0101010101010109cdcc4c3e0ad7233e0104804006010101010101023f010380",
-            "3e0103403f0105e6848b9200",
+            "3e0103403f01055bcc217900",
         ),
     );
 }
@@ -129,7 +129,7 @@ fn ack() {
             seq: 300,
             step: 500,
         },
-        "020109ac02f403d6757e9700",
+        "020209ac02f4037807ea1100",
     );
 }
 
@@ -141,7 +141,7 @@ fn rejected_steering() {
             Input::Speed,
         ))),
     };
-    pinned(&rejected, "04010104010501094a28026500");
+    pinned(&rejected, "0402010401070109d732e85400");
 }
 
 #[test]
@@ -150,7 +150,7 @@ fn fault_event() {
         step: 70_000,
         event: Event::Fault(Fault::Write),
     };
-    pinned(&event, "0c0103f0a2040401f97abb0600");
+    pinned(&event, "0c0203f0a20404016460533700");
 }
 
 /// A tick whose every field holds its own value, exactly representable, so the frame shows
@@ -264,5 +264,5 @@ fn telemetry_of_a_walking_body() {
         overruns: 0,
         tick,
     });
-    pinned_crc(&telemetry, 707, 0x4ca4_fec2);
+    pinned_crc(&telemetry, 707, 0x9ee3_1c26);
 }

@@ -375,6 +375,21 @@ impl<B: ServoBus> Robot<B> {
                 self.state = State::Detached;
                 Ok(next)
             }
+            Request::Action(Action::ResetBody) => {
+                if self.state != State::Ready {
+                    return Err(Rejection::NotReady);
+                }
+                let fresh = Body::new(*self.body.config()).map_err(|_| Rejection::NotReady)?;
+                if self.body.state() != BodyState::Standing
+                    || !stands_where(&self.last_tick, &fresh, self.settings.dt_s())
+                {
+                    return Err(Rejection::NotStanding);
+                }
+                self.body = fresh;
+                self.command = boot_command(Mode::Stand);
+                self.clear_schedule();
+                Ok(next)
+            }
             Request::Command { command, at_step } => {
                 if self.state != State::Ready {
                     return Err(Rejection::NotReady);
@@ -622,6 +637,24 @@ impl<B: ServoBus> Robot<B> {
             self.dropped_frames = self.dropped_frames.saturating_add(1);
         }
     }
+}
+
+/// How far a joint may be from where a fresh body stands for [`Action::ResetBody`], radians
+/// (one degree: the servos do not visibly move).
+const RESET_TOLERANCE_RAD: f32 = core::f32::consts::PI / 180.0;
+
+/// True when every joint of `tick` is within [`RESET_TOLERANCE_RAD`] of where `fresh`, a body
+/// as [`Body::new`] makes it, stands.
+fn stands_where(tick: &TickOutput, fresh: &Body, dt_s: f32) -> bool {
+    let standing = fresh.clone().tick(dt_s, &Command::STAND);
+    tick.joints
+        .iter()
+        .flatten()
+        .zip(standing.joints.iter().flatten())
+        .all(|(a, b)| {
+            let d = a.angle_rad - b.angle_rad;
+            d <= RESET_TOLERANCE_RAD && -d <= RESET_TOLERANCE_RAD
+        })
 }
 
 /// The command that puts `servo` at `servo_deg` on its own scale, calibrated limits and offset

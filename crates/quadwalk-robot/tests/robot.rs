@@ -1246,3 +1246,84 @@ fn after_the_boot_the_robot_ticks_as_a_new_body_does() {
         assert!(states.contains(&state), "{state:?} not in {states:?}");
     }
 }
+
+/// Steps (feeding the watchdog with `command`) until the body stands, within 10 s.
+fn stand_still(rig: &mut Rig<Recorder>, command: Command) {
+    for _ in 0..1_000 {
+        rig.send(now_command(command));
+        rig.step();
+        if rig.robot.body().state() == BodyState::Standing {
+            return;
+        }
+    }
+    panic!("not standing within 10 s");
+}
+
+#[test]
+fn reset_body_starts_the_motion_core_over_where_the_robot_stands() {
+    let reset = Request::Action(Action::ResetBody);
+    let mut booting = Rig::new(Recorder::default());
+    assert_eq!(
+        booting.ask(reset),
+        Answer::Rejected(Rejection::NotReady),
+        "not before the robot is ready"
+    );
+
+    let mut rig = ready_rig();
+    let turning = walk(0.8, 0.4);
+    for _ in 0..150 {
+        rig.send(now_command(turning));
+        rig.step();
+    }
+    assert_eq!(
+        rig.ask(reset),
+        Answer::Rejected(Rejection::NotStanding),
+        "not while walking"
+    );
+    stand_still(&mut rig, stand());
+    assert_eq!(
+        rig.ask(reset),
+        Answer::Rejected(Rejection::NotStanding),
+        "not while the compensated gait's shift still decays"
+    );
+    for _ in 0..60 {
+        rig.send(now_command(stand()));
+        rig.step();
+    }
+    let walked = rig.robot.last_tick().world_from_body.translation.vector;
+    assert!(walked.x > 0.05, "the robot walked: {walked:?}");
+
+    // Accepted where a fresh body stands: from the next step the robot runs the ticks a fresh
+    // host body runs, bit for bit, its pose from the origin.
+    let next = rig.robot.steps() + 1;
+    assert_eq!(rig.ask(reset), Answer::Ack(next));
+    let mut host = Body::new(CONFIG).unwrap();
+    for i in 0..300 {
+        let command = if i < 20 { stand() } else { turning };
+        if i >= 20 {
+            rig.send(now_command(command));
+        }
+        rig.step();
+        assert_eq!(
+            *rig.robot.last_tick(),
+            host.tick(DT, &command),
+            "tick {i} after the reset"
+        );
+    }
+
+    // Standing elsewhere (raised), the servos would jump: refused.
+    let raised = Command {
+        steering: Steering {
+            height: 0.8,
+            ..Steering::STAND
+        },
+        mode: Mode::Stand,
+        ..Command::STAND
+    };
+    stand_still(&mut rig, stand());
+    for _ in 0..300 {
+        rig.send(now_command(raised));
+        rig.step();
+    }
+    assert_eq!(rig.ask(reset), Answer::Rejected(Rejection::NotStanding));
+}

@@ -78,7 +78,7 @@ pub fn command_error_kind(e: CommandError) -> usize {
     }
 }
 
-pub const REJECTIONS: usize = 5;
+pub const REJECTIONS: usize = 6;
 pub fn rejection_kind(r: Rejection) -> usize {
     match r {
         Rejection::Command(_) => 0,
@@ -86,6 +86,7 @@ pub fn rejection_kind(r: Rejection) -> usize {
         Rejection::NotSafe => 2,
         Rejection::ScheduleFull => 3,
         Rejection::ServoRange => 4,
+        Rejection::NotStanding => 5,
     }
 }
 
@@ -144,11 +145,12 @@ pub fn body_state_kind(s: BodyState) -> usize {
     usize::from(s.kind())
 }
 
-pub const ACTIONS: usize = 2;
+pub const ACTIONS: usize = 3;
 pub fn action_kind(a: Action) -> usize {
     match a {
         Action::Disarm => 0,
         Action::Arm => 1,
+        Action::ResetBody => 2,
     }
 }
 
@@ -184,7 +186,7 @@ pub const ALL_FAULTS: [Fault; FAULTS] = [Fault::Attach, Fault::Write, Fault::Ena
 
 pub const ALL_MODES: [Mode; MODES] = [Mode::Walk, Mode::Stand, Mode::Home];
 
-pub const ALL_ACTIONS: [Action; ACTIONS] = [Action::Disarm, Action::Arm];
+pub const ALL_ACTIONS: [Action; ACTIONS] = [Action::Disarm, Action::Arm, Action::ResetBody];
 
 /// A custom gait (valid: every offset in `[0, 1)`).
 pub const CUSTOM: Gait = Gait::Custom([0.0, 0.35, 0.6, 0.85]);
@@ -222,6 +224,7 @@ pub fn all_rejections() -> Vec<Rejection> {
         Rejection::NotSafe,
         Rejection::ScheduleFull,
         Rejection::ServoRange,
+        Rejection::NotStanding,
     ]);
     rejections
 }
