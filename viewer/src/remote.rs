@@ -9,13 +9,16 @@
 //! [`run_script`] plays a script on a robot: each change of command is scheduled at an exact
 //! control step (`at_step`), so the robot runs the same ticks a headless host run of the script
 //! does, and its log — with its clock and tick numbers counted from the script's start, as in a
-//! host run — equals the host run's log.
+//! host run — equals the host run's log. Before the script starts, the robot's motion core is
+//! started over where the robot stands ([`Action::ResetBody`]): a robot that walked before
+//! would otherwise run the script from its earlier pose (and the log would differ in the
+//! world pose and everything in world coordinates).
 
 use crate::link::{Health, LinkEvent, Port, RobotLink};
 use crate::logio::{self, LogRobot};
 use crate::script::Script;
 use quadwalk_core::{BodyState, Command, Joint, LegId, RobotConfig, TickOutput};
-use quadwalk_link::{Phase, Report, Request, SCHEDULE_LEN, Telemetry};
+use quadwalk_link::{Action, Phase, Rejection, Report, Request, SCHEDULE_LEN, Telemetry};
 use std::collections::VecDeque;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -242,6 +245,52 @@ impl RobotSession {
         }
     }
 
+    /// Starts the robot's motion core over where it stands ([`Action::ResetBody`]: a fresh
+    /// body, its world pose at the origin, as a host run starts), asking again while the robot
+    /// is still settling into its stand (a compensated gait's shift decays for a moment after
+    /// a stop); the control step the fresh body starts at.
+    fn reset_body(&mut self, timeout: Duration, stop: &AtomicBool) -> Result<u64, String> {
+        let until = Instant::now() + timeout;
+        let port = self.link.port().clone();
+        let mut refused = None;
+        while Instant::now() < until && !stop.load(Ordering::Relaxed) {
+            let seq = self.link.send(Request::Action(Action::ResetBody));
+            let answer_by = Instant::now() + Duration::from_millis(500);
+            while let Some(left) = answer_by.checked_duration_since(Instant::now()) {
+                let Some(event) = self.link.wait(left) else {
+                    break;
+                };
+                self.observe(&event, Instant::now());
+                match event {
+                    LinkEvent::Report(Report::Ack { seq: s, step }) if s == seq => {
+                        return Ok(step);
+                    }
+                    LinkEvent::Report(Report::Rejected { seq: s, reason }) if s == seq => {
+                        if reason != Rejection::NotStanding {
+                            return Err(format!(
+                                "{port}: the robot cannot start the script's body: {reason}"
+                            ));
+                        }
+                        refused = Some(reason);
+                        break;
+                    }
+                    _ => {}
+                }
+            }
+            self.pump_for(Duration::from_millis(100));
+        }
+        Err(match refused {
+            Some(reason) => format!(
+                "{port}: the robot cannot start the script's body within {:.0} s: {reason}",
+                timeout.as_secs_f64()
+            ),
+            None => format!(
+                "{port}: the robot did not answer a body reset within {:.0} s",
+                timeout.as_secs_f64()
+            ),
+        })
+    }
+
     /// Handles events for `duration`, then pings if one is due (the watchdog stays fed).
     fn pump_for(&mut self, duration: Duration) {
         let until = Instant::now() + duration;
@@ -309,9 +358,11 @@ pub fn run_script(
     let started = Instant::now();
     let mut session = RobotSession::connect(port, base)?;
     let ready = session.wait_ready(Duration::from_secs(30), stop)?;
+    // A host run starts from a fresh body: so does the robot's, whatever it did before.
+    let fresh_step = session.reset_body(Duration::from_secs(3), stop)?;
     let planned = script.ticks(rate_hz);
     let lead_steps = (LEAD.as_secs_f64() * f64::from(rate_hz)).ceil() as u64;
-    let first_step = ready.step + lead_steps;
+    let first_step = fresh_step + lead_steps;
     // The command of every script tick that changes it, as a host run applies them.
     let mut changes: VecDeque<(u64, Command)> = VecDeque::new();
     let mut previous: Option<Command> = None;

@@ -91,14 +91,27 @@ fn a_script_on_the_virtual_robot_logs_what_the_host_run_logs() {
     })
     .unwrap();
     let port = robot.endpoint().port_name();
-    // An earlier host asked for telemetry and left: the robot went on writing it into the
-    // pseudo-terminal, and the next host finds those old frames first (steps long past).
+    // An earlier host walked the robot, asked for telemetry and left: the robot stood again
+    // (away from where it started) and went on writing telemetry into the pseudo-terminal,
+    // and the next host finds those old frames first (steps long past).
     {
         let mut earlier = RobotLink::connect(Port::parse(&port));
         wait_for(&mut earlier, "ready telemetry", ready_telemetry);
         earlier.send(Request::Telemetry { every: 1 });
+        for _ in 0..20 {
+            earlier.send(Request::Command {
+                command: quadwalk_core::Command::walk(1.0, 0.3),
+                at_step: None,
+            });
+            std::thread::sleep(Duration::from_millis(50));
+        }
     }
     std::thread::sleep(Duration::from_millis(1500));
+    let before = robot.status().tick.world_from_body.translation.vector;
+    assert!(
+        before.xy().norm() > 0.02,
+        "the earlier host walked it: {before:?}"
+    );
     let said = run_script(&script, &on_robot, Some(&port));
     assert!(said.contains("ran 400 ticks"), "{said}");
     assert!(said.contains(", 0 telemetry steps lost;"), "{said}");
