@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Proves DESIGN §1 on an emulated Cortex-M7: the scripted 60 s scenario (crates/quadwalk-scenario)
+# Proves the promise of docs/design.md §1 on an emulated Cortex-M7: the scripted 60 s scenario (crates/quadwalk-scenario)
 # must give the same stream hash on the host and on QEMU's mps2-an500 (Cortex-M7), bit for bit.
 # Then prints the instructions each Body::tick executed on the M7.
 #

@@ -1,7 +1,7 @@
 //! Shared fixtures of the workspace tests.
 //!
 //! - [`seed`]: the seed simulator's reference data (`data/seed/*.json`) and the conversions from
-//!   its millimetres, degrees and leg frame into quadwalk's SI body frame. Per DESIGN §3 these
+//!   its millimetres, degrees and leg frame into quadwalk's SI body frame. Per docs/design.md §2 these
 //!   conversions exist only in the tests.
 //! - [`body`]: small helpers for driving a [`Body`]: commands, the neutral (standing) foot
 //!   points, joint-limit checks and a visitor over every `f32` of a [`TickOutput`].

@@ -1083,7 +1083,7 @@ proptest! {
 
 #[test]
 fn timed_move_from_home_ends_where_standing_begins_with_servo_offsets() {
-    // Servo offsets (corrections) are applied after the limits (DESIGN §4): the move to the
+    // Servo offsets (corrections) are applied after the limits (docs/design.md §4.7): the move to the
     // walking position must end on the very command the standing pose then sends.
     let mut config = RobotConfig::SEED;
     for leg in LegId::ALL {

@@ -1,4 +1,4 @@
-//! Headless scripts: a TOML list of timed commands (DESIGN §6), parsed and validated up front.
+//! Headless scripts: a TOML list of timed commands (docs/design.md §7.1), parsed and validated up front.
 //!
 //! ```toml
 //! duration = 30.0            # seconds of simulated time

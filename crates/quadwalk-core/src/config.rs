@@ -192,7 +192,7 @@ const fn seed_leg(leg: LegId) -> [ServoCalibration; 3] {
 
 impl RobotConfig {
     /// The seed robot with quadwalk's defaults: stance fraction 0.8 and COM compensation on, the
-    /// settings under which the walk gait is statically stable (DESIGN §4).
+    /// settings under which the walk gait is statically stable (docs/design.md §4.6).
     pub const SEED: RobotConfig = RobotConfig {
         geometry: Geometry {
             body_length_m: 0.282,

@@ -4,7 +4,7 @@
 //! drives [`Body::tick`] through it ([`run`], [`run_with`]) and an FNV-1a 64 hash of the
 //! resulting stream of joint commands ([`Summary::stream_hash`]). The host and the emulated
 //! Cortex-M7 (`harness/m7`) run exactly this code on `Body::new(RobotConfig::SEED)` and must
-//! print the same [`Summary`]: that is the proof of DESIGN §1's promise, same inputs → the same
+//! print the same [`Summary`]: that is the proof of the promise of docs/design.md §1, same inputs → the same
 //! joint commands, bit for bit.
 //!
 //! `no_std`, no allocation, no floating point of its own beyond `1 / rate` and the change
@@ -29,7 +29,7 @@ use quadwalk_core::{
 /// Length of the scenario, seconds.
 pub const DURATION_S: u32 = 60;
 
-/// The control rate the scenario is meant for (DESIGN §5), ticks per second.
+/// The control rate the scenario is meant for (docs/design.md §5), ticks per second.
 pub const DEFAULT_RATE_HZ: u32 = 100;
 
 /// How many checkpoint hashes a [`Summary`] keeps (one at the end of each tenth of the run).
