@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // a measurement program: fail loudly
 
 use quadwalk_link::Report;
-use quadwalk_viewer::link::{LinkEvent, Port, RobotLink};
+use quadwalk_viewer::sources::link::{LinkEvent, Port, RobotLink};
 use quadwalk_virtual::{Options, VirtualRobot};
 use std::time::{Duration, Instant};
 

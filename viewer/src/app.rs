@@ -2,17 +2,17 @@
 //! body at the fixed control rate from keyboard, sliders and gamepad, and log every tick; a
 //! replay plays a log back with pause, seek and speed.
 
-use crate::batch::Batches;
-use crate::camera::OrbitCamera;
-use crate::gpu::{FrameRenderer, Gpu, HUD_REFRESH_HZ, HudDraw, HudFrame, Viewport};
-use crate::hud::{self, HudInfo, HudMode, RobotPanel};
-use crate::input::{Action, Controls, key_from_winit};
+use crate::render::batch::Batches;
+use crate::render::camera::OrbitCamera;
+use crate::render::gpu::{FrameRenderer, Gpu, HUD_REFRESH_HZ, HudDraw, HudFrame, Viewport};
+use crate::ui::hud::{self, HudInfo, HudMode, RobotPanel};
+use crate::ui::input::{Action, Controls, key_from_winit};
 use crate::logio::LogSession;
-use crate::remote::{Calibration, RobotSession};
-use crate::replay::Player;
-use crate::scene::{self, BodyView, SceneOptions, Trails, color};
-use crate::sim::Sim;
-use crate::telemetry::History;
+use crate::sources::robot::{Calibration, RobotSession};
+use crate::sources::replay::Player;
+use crate::ui::scene::{self, BodyView, SceneOptions, Trails, color};
+use crate::sources::sim::Sim;
+use crate::ui::telemetry::History;
 use quadwalk_core::TickOutput;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -320,9 +320,9 @@ impl App {
                 if !pressed {
                     return;
                 }
-                if key == crate::input::Key::Escape {
+                if key == crate::ui::input::Key::Escape {
                     event_loop.exit();
-                } else if key == crate::input::Key::Tab {
+                } else if key == crate::ui::input::Key::Tab {
                     self.hud_visible = !self.hud_visible;
                 } else {
                     player.key(key);
@@ -345,9 +345,9 @@ impl App {
         while let Some(ev) = g.next_event() {
             if let EventType::ButtonPressed(b, _) = ev.event {
                 let key = match b {
-                    Button::South => Some(crate::input::Key::Space),
-                    Button::East => Some(crate::input::Key::H),
-                    Button::North => Some(crate::input::Key::L),
+                    Button::South => Some(crate::ui::input::Key::Space),
+                    Button::East => Some(crate::ui::input::Key::H),
+                    Button::North => Some(crate::ui::input::Key::L),
                     _ => None,
                 };
                 if let Some(k) = key {

@@ -173,9 +173,9 @@ fn script_rate(script: &script::Script, flag: Option<u32>) -> Result<u32, Failur
 /// The --serial port, once it is known to be there: a device that does not exist (a typo, a
 /// robot not plugged in) fails at once rather than being waited for; only a port that was
 /// there is retried after it goes away.
-fn probed(port: &str) -> Result<crate::link::Port, Failure> {
-    let parsed = crate::link::Port::parse(port);
-    crate::link::probe(&parsed).map_err(|e| usage(format!("--serial {port}: {e}")))?;
+fn probed(port: &str) -> Result<crate::sources::link::Port, Failure> {
+    let parsed = crate::sources::link::Port::parse(port);
+    crate::sources::link::probe(&parsed).map_err(|e| usage(format!("--serial {port}: {e}")))?;
     Ok(parsed)
 }
 
@@ -220,8 +220,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         let script = script::load(script_path, &robot.config).map_err(Failure::Usage)?;
         let rate_hz = script_rate(&script, args.rate)?;
         if let Some(port) = &args.serial {
-            crate::remote::check_settings(&script, &robot.config).map_err(Failure::Usage)?;
-            let summary = crate::remote::run_script(
+            crate::sources::robot::check_settings(&script, &robot.config).map_err(Failure::Usage)?;
+            let summary = crate::sources::robot::run_script(
                 probed(port)?,
                 &script,
                 &robot.config,
@@ -277,7 +277,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     };
     let source = if let Some(path) = &args.replay {
         let replay = logio::load_replay(path, &robot.config).map_err(Failure::Usage)?;
-        let player = crate::replay::Player::new(replay.frames)
+        let player = crate::sources::replay::Player::new(replay.frames)
             .ok_or_else(|| usage(format!("{}: the log has no ticks", path.display())))?;
         app::Source::Replay {
             player,
@@ -298,14 +298,14 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         if args.no_log {
             log.disable_autostart();
         }
-        let controls = crate::input::Controls::default();
+        let controls = crate::ui::input::Controls::default();
         match &args.serial {
             Some(port) => app::Source::Robot {
-                session: crate::remote::RobotSession::connect(probed(port)?, &robot.config)
+                session: crate::sources::robot::RobotSession::connect(probed(port)?, &robot.config)
                     .map_err(Failure::Usage)?,
                 controls,
                 log,
-                calibration: crate::remote::Calibration::default(),
+                calibration: crate::sources::robot::Calibration::default(),
                 save_to: args
                     .robot
                     .as_ref()
@@ -313,7 +313,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 urdf: robot.urdf.clone(),
             },
             None => app::Source::Live {
-                sim: crate::sim::Sim::new(robot.config, args.rate_hz()).map_err(Failure::Usage)?,
+                sim: crate::sources::sim::Sim::new(robot.config, args.rate_hz()).map_err(Failure::Usage)?,
                 controls,
                 log,
             },

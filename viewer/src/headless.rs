@@ -2,13 +2,13 @@
 //! MCAP log, and nothing touches a GPU unless a screenshot is asked for. Also the offscreen
 //! frame-time benchmark (`--headless --bench-frames N`).
 
-use crate::hud::HudInfo;
+use crate::ui::hud::HudInfo;
 use crate::logio::{self, LogRobot};
-use crate::scene::{BodyView, Trails};
+use crate::ui::scene::{BodyView, Trails};
 use crate::script::Script;
-use crate::sim::Sim;
-use crate::still::{self, StillRenderer};
-use crate::telemetry::History;
+use crate::sources::sim::Sim;
+use crate::ui::still::{self, StillRenderer};
+use crate::ui::telemetry::History;
 use quadwalk_core::{Command, Steering};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};

@@ -7,11 +7,11 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a failed unwrap is a failed test
 
 use quadwalk_core::{Body, Command, Mode, RobotConfig, Steering, TickOutput};
-use quadwalk_viewer::batch::Rgba;
-use quadwalk_viewer::hud::HudInfo;
-use quadwalk_viewer::scene::{BodyView, Trails, color};
-use quadwalk_viewer::still::{self, StillRenderer};
-use quadwalk_viewer::telemetry::History;
+use quadwalk_viewer::render::batch::Rgba;
+use quadwalk_viewer::ui::hud::HudInfo;
+use quadwalk_viewer::ui::scene::{BodyView, Trails, color};
+use quadwalk_viewer::ui::still::{self, StillRenderer};
+use quadwalk_viewer::ui::telemetry::History;
 use std::path::PathBuf;
 
 fn docs_path(name: &str) -> Option<PathBuf> {
@@ -172,7 +172,7 @@ fn a_replay_of_a_headless_log_renders() {
     let replay = quadwalk_viewer::logio::load_replay(&mcap, &RobotConfig::SEED).unwrap();
     assert_eq!(replay.frames.len(), 200);
     assert_eq!(replay.rate_hz, 100);
-    let mut player = quadwalk_viewer::replay::Player::new(replay.frames).unwrap();
+    let mut player = quadwalk_viewer::sources::replay::Player::new(replay.frames).unwrap();
     player.seek(1.5);
     let step = player.advance(0.0);
     let mut trails = Trails::new(400);

@@ -486,7 +486,7 @@ fn the_hud_is_readable_at_1280x720() {
     // The left panel is PANEL_WIDTH points wide (1 pixel per point under Xvfb): nothing in it
     // runs past its edge, where it would be cut off. (It scrolls: rows below the window are
     // not cut, only further down.) Nothing at all runs past the window's right edge.
-    let panel_right = quadwalk_viewer::hud::PANEL_WIDTH;
+    let panel_right = quadwalk_viewer::ui::hud::PANEL_WIDTH;
     for w in &widgets {
         let [x0, y0, x1, _] = w.rect;
         assert!(

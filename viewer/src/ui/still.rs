@@ -1,11 +1,11 @@
 //! Offscreen frames: the scene (and optionally the HUD) rendered into a texture and read back,
 //! for `--screenshot`, `--bench-frames` and the GPU tests. No window, no display server.
 
-use crate::batch::Batches;
-use crate::camera::OrbitCamera;
-use crate::gpu::{FrameRenderer, Gpu, HudDraw, HudFrame, OFFSCREEN_FORMAT, Offscreen, Viewport};
-use crate::hud::{self, HudInfo, HudMode};
-use crate::scene::{self, BodyView, SceneOptions, Trails, color};
+use crate::render::batch::Batches;
+use crate::render::camera::OrbitCamera;
+use crate::render::gpu::{FrameRenderer, Gpu, HudDraw, HudFrame, OFFSCREEN_FORMAT, Offscreen, Viewport};
+use crate::ui::hud::{self, HudInfo, HudMode};
+use crate::ui::scene::{self, BodyView, SceneOptions, Trails, color};
 use quadwalk_core::{TickOutput, Vector3};
 
 /// The camera a still uses: the default orbit, aimed at the body.

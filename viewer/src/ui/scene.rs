@@ -6,7 +6,7 @@
 //! (stance green, swing yellow) and their trails, the support polygon, the COM and its ground
 //! projection.
 
-use crate::batch::{Batches, Rgba};
+use crate::render::batch::{Batches, Rgba};
 use quadwalk_core::{Isometry3, LegId, LegPoints, TickOutput, Vector2, Vector3};
 use std::collections::VecDeque;
 

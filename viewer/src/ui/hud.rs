@@ -6,9 +6,9 @@
 //! Pure egui: it runs on any [`egui::Context`], windowed or offscreen, and returns the rectangle
 //! left for the 3D view.
 
-use crate::input::{Controls, KEY_HELP};
-use crate::replay::Player;
-use crate::telemetry::History;
+use crate::ui::input::{Controls, KEY_HELP};
+use crate::sources::replay::Player;
+use crate::ui::telemetry::History;
 use egui::{Color32, RichText};
 use egui_plot::{Line, Plot, PlotPoints};
 use quadwalk_core::{Joint, LegId, TickOutput};
@@ -62,7 +62,7 @@ pub struct RobotPanel<'a> {
     /// The robot's latest events, oldest first.
     pub events: Vec<String>,
     /// Calibration: the servo being moved and what was found.
-    pub calibration: &'a mut crate::remote::Calibration,
+    pub calibration: &'a mut crate::sources::robot::Calibration,
     /// Where "save" writes, if anywhere.
     pub save_to: Option<String>,
 }
@@ -79,7 +79,7 @@ pub struct HudResult {
 const CLAMP_RED: Color32 = Color32::from_rgb(255, 80, 80);
 
 fn leg_color32(leg: LegId) -> Color32 {
-    let c = crate::scene::leg_color(leg);
+    let c = crate::ui::scene::leg_color(leg);
     Color32::from_rgb(
         (c[0] * 255.0) as u8,
         (c[1] * 255.0) as u8,
@@ -253,7 +253,7 @@ fn robot_panel(ui: &mut egui::Ui, panel: &mut RobotPanel<'_>) {
 }
 
 fn calibration_panel(ui: &mut egui::Ui, panel: &mut RobotPanel<'_>) {
-    use crate::remote::Field;
+    use crate::sources::robot::Field;
     let c = &mut *panel.calibration;
     ui.label(
         RichText::new(

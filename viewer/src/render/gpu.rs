@@ -5,9 +5,9 @@
 //! Works on any wgpu backend; the tests and benchmarks run on Mesa's software Vulkan (llvmpipe /
 //! lavapipe). `WGPU_BACKEND` (e.g. `vulkan`, `gl`) and `WGPU_ADAPTER_NAME` pick one.
 
-use crate::batch::Batches;
-use crate::camera::OrbitCamera;
-use crate::render::{DEPTH_FORMAT, LineRenderer};
+use crate::render::batch::Batches;
+use crate::render::camera::OrbitCamera;
+use crate::render::lines::{DEPTH_FORMAT, LineRenderer};
 
 /// The colour format of offscreen targets (egui prefers a non-sRGB target).
 pub const OFFSCREEN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;

@@ -6,7 +6,7 @@
 //! toward the eye so a joint wins over the segments that meet in it. Both depth-test against one
 //! `Depth32Float` buffer.
 
-use crate::batch::{Batches, Line, Point};
+use crate::render::batch::{Batches, Line, Point};
 use bytemuck::{Pod, Zeroable};
 use nalgebra::{Matrix4, Vector3};
 

@@ -14,7 +14,7 @@
 //! would otherwise run the script from its earlier pose (and the log would differ in the
 //! world pose and everything in world coordinates).
 
-use crate::link::{Health, LinkEvent, Port, RobotLink};
+use crate::sources::link::{Health, LinkEvent, Port, RobotLink};
 use crate::logio::{self, LogRobot};
 use crate::script::Script;
 use quadwalk_core::{BodyState, Command, Joint, LegId, RobotConfig, TickOutput};

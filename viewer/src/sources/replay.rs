@@ -5,7 +5,7 @@
 //! `k` at `k / rate`, a robot's at its clock): a replay at time `t` shows the tick the window, a
 //! headless run or the robot showed at `t`, not the one after it.
 
-use crate::input::Key;
+use crate::ui::input::Key;
 use crate::logio::ReplayFrame;
 use std::ops::Range;
 
@@ -203,7 +203,7 @@ mod tests {
     /// show (`Sim::time_s`, tick `k` at `k / rate`), the player shows the same tick.
     #[test]
     fn a_replayed_log_shows_each_tick_at_the_time_the_run_showed_it() {
-        use crate::{headless, logio, script, sim::Sim};
+        use crate::{headless, logio, script, sources::sim::Sim};
         let text = "duration = 0.5\nrate = 50\n[[command]]\nt = 0.0\n\
                     steer = { speed = 0.2, forward = 1.0 }\n";
         let script = script::parse(text, "s.toml", &RobotConfig::SEED).unwrap();
