@@ -141,6 +141,10 @@ pub struct Telemetry {
     pub rejected_frames: u32,
     /// Control steps that came late.
     pub overruns: u32,
+    /// Why the robot's processor last started ([`Event::Boot`] says it too, at step 1).
+    pub reset: ResetReason,
+    /// The servo bus's error counters since power-up.
+    pub bus: BusCounters,
     /// The body's output at this step: every joint command, the feet, COM, support polygon,
     /// margin and pose. In calibration, the joints are the held pulses.
     pub tick: TickOutput,
@@ -193,23 +197,170 @@ impl Phase {
 
 /// Which servo-bus operation failed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Fault {
+pub enum BusOp {
     /// Configuring the board.
     Attach,
     /// Writing the pulses.
     Write,
     /// Switching the outputs on.
     Enable,
+    /// Switching the outputs off.
+    Disable,
 }
 
-impl Fault {
-    /// The fault's name, as shown to people.
+impl BusOp {
+    /// The operation's name, as shown to people.
     pub const fn name(self) -> &'static str {
         match self {
-            Fault::Attach => "attach",
-            Fault::Write => "write",
-            Fault::Enable => "enable",
+            BusOp::Attach => "attach",
+            BusOp::Write => "write",
+            BusOp::Enable => "enable",
+            BusOp::Disable => "disable",
         }
+    }
+}
+
+/// Why a servo-bus transfer failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum BusError {
+    /// The board did not acknowledge (unplugged, unpowered, wrong address).
+    Nack,
+    /// Another controller (or noise) won the bus.
+    ArbitrationLoss,
+    /// The transfer did not finish in its time bound (a clock held low by the board).
+    Timeout,
+    /// SDA was held low: the bus was freed with nine clocks and a STOP, the transfer failed.
+    StuckBus,
+    /// Another bus error (a START or STOP out of place, a FIFO error).
+    Bus,
+    /// Driving the output-enable pin failed.
+    OutputEnable,
+    /// Anything else the driver reports.
+    Other,
+}
+
+impl BusError {
+    /// The error's name, as shown to people.
+    pub const fn name(self) -> &'static str {
+        match self {
+            BusError::Nack => "no acknowledge",
+            BusError::ArbitrationLoss => "arbitration lost",
+            BusError::Timeout => "timeout",
+            BusError::StuckBus => "bus stuck (SDA low)",
+            BusError::Bus => "bus error",
+            BusError::OutputEnable => "output-enable pin",
+            BusError::Other => "other",
+        }
+    }
+}
+
+impl core::fmt::Display for BusError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Why the robot is in its fault state: the operation that kept failing and the last error.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Fault {
+    /// The operation.
+    pub op: BusOp,
+    /// Its last error.
+    pub cause: BusError,
+}
+
+impl core::fmt::Display for Fault {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{} failed: {}", self.op.name(), self.cause)
+    }
+}
+
+/// The servo bus's counters since power-up, in the telemetry. Every failed transfer counts once
+/// under its error; a retry is a transfer tried again within the same control step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BusCounters {
+    /// Transfers the board did not acknowledge ([`BusError::Nack`]).
+    pub nack: u32,
+    /// Transfers that lost arbitration ([`BusError::ArbitrationLoss`]).
+    pub arbitration_loss: u32,
+    /// Transfers that ran out of time ([`BusError::Timeout`]).
+    pub timeout: u32,
+    /// Transfers that found SDA held low, each followed by a bus recovery
+    /// ([`BusError::StuckBus`]).
+    pub stuck_bus: u32,
+    /// Transfers that failed otherwise ([`BusError::Bus`], [`BusError::OutputEnable`],
+    /// [`BusError::Other`]).
+    pub other: u32,
+    /// Transfers tried again within their control step.
+    pub retries: u32,
+    /// Control steps whose bus operation still failed after its retries.
+    pub failed_steps: u32,
+    /// Times the robot entered [`Phase::Fault`].
+    pub faults: u32,
+}
+
+impl BusCounters {
+    /// Failed transfers of every kind.
+    pub const fn errors(&self) -> u32 {
+        self.nack
+            .saturating_add(self.arbitration_loss)
+            .saturating_add(self.timeout)
+            .saturating_add(self.stuck_bus)
+            .saturating_add(self.other)
+    }
+
+    /// Counts one failed transfer under `error`.
+    pub fn count(&mut self, error: BusError) {
+        let counter = match error {
+            BusError::Nack => &mut self.nack,
+            BusError::ArbitrationLoss => &mut self.arbitration_loss,
+            BusError::Timeout => &mut self.timeout,
+            BusError::StuckBus => &mut self.stuck_bus,
+            BusError::Bus | BusError::OutputEnable | BusError::Other => &mut self.other,
+        };
+        *counter = counter.saturating_add(1);
+    }
+}
+
+/// Why the robot's processor (re)started, as its reset controller recorded it (i.MX RT1062:
+/// `SRC_SRSR`; the virtual robot: [`ResetReason::PowerOn`], or [`ResetReason::Watchdog`] after
+/// its simulated watchdog fired).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ResetReason {
+    /// Power-on reset.
+    PowerOn,
+    /// The hardware watchdog fired: a control step stalled.
+    Watchdog,
+    /// A software reset request or a CPU lockup (a fault inside a fault handler).
+    Lockup,
+    /// The reset pin or the program button (the Teensy loader).
+    Pin,
+    /// The debugger (JTAG/SWD).
+    Debugger,
+    /// The temperature sensor (the chip overheated).
+    Overheat,
+    /// The reset controller recorded none of these.
+    Unknown,
+}
+
+impl ResetReason {
+    /// The reason's name, as shown to people.
+    pub const fn name(self) -> &'static str {
+        match self {
+            ResetReason::PowerOn => "power-on",
+            ResetReason::Watchdog => "watchdog",
+            ResetReason::Lockup => "lockup or software reset",
+            ResetReason::Pin => "reset pin",
+            ResetReason::Debugger => "debugger",
+            ResetReason::Overheat => "overheat",
+            ResetReason::Unknown => "unknown",
+        }
+    }
+}
+
+impl core::fmt::Display for ResetReason {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -225,12 +376,16 @@ pub enum Event {
     /// No valid frame for the watchdog time (250 ms by default): walking stopped, the robot
     /// stands.
     Watchdog,
-    /// A bus operation failed: outputs disabled.
+    /// A bus operation kept failing (after its retries, for
+    /// the robot's consecutive-failure limit): outputs disabled (the output-enable pin at once,
+    /// the board's registers as soon as it answers again).
     Fault(Fault),
     /// Disarmed on request: outputs disabled.
     Disarmed,
     /// Calibration began: the body is stopped, servos are moved one at a time.
     Calibrating,
+    /// The robot application started (control step 1), outputs off; why the processor reset.
+    Boot(ResetReason),
 }
 
 impl core::fmt::Display for Event {
@@ -240,9 +395,10 @@ impl core::fmt::Display for Event {
             Event::Home => f.write_str("home"),
             Event::Ready => f.write_str("ready"),
             Event::Watchdog => f.write_str("watchdog: no command for too long, standing"),
-            Event::Fault(fault) => write!(f, "fault: {} failed, outputs off", fault.name()),
+            Event::Fault(fault) => write!(f, "fault: {fault}, outputs off"),
             Event::Disarmed => f.write_str("disarmed"),
             Event::Calibrating => f.write_str("calibrating"),
+            Event::Boot(reason) => write!(f, "boot ({reason} reset), outputs off"),
         }
     }
 }

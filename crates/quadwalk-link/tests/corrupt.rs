@@ -154,22 +154,26 @@ fn any_report() -> impl Strategy<Value = Report> {
         1 => (any::<u64>(), select(all_events())).prop_map(|(step, event)| Report::Event { step, event }),
         // Telemetry is most of the traffic: most of the cases.
         4 => (
-            (any::<u64>(), any::<u64>(), any::<u32>(), any::<u32>()),
-            select(all_phases()),
+            (any::<u64>(), any::<u64>(), any::<u32>(), any::<u32>(), any::<u32>()),
+            (select(all_phases()), select(ALL_RESET_REASONS.to_vec())),
             select(ALL_MODES.to_vec()),
             any_tick(),
         )
-            .prop_map(|((step, time_us, rejected_frames, overruns), phase, mode, tick)| {
-                Report::Telemetry(Telemetry {
-                    step,
-                    time_us,
-                    phase,
-                    mode,
-                    rejected_frames,
-                    overruns,
-                    tick,
-                })
-            }),
+            .prop_map(
+                |((step, time_us, rejected_frames, overruns, base), (phase, reset), mode, tick)| {
+                    Report::Telemetry(Telemetry {
+                        step,
+                        time_us,
+                        phase,
+                        mode,
+                        rejected_frames,
+                        overruns,
+                        reset,
+                        bus: counters(base),
+                        tick,
+                    })
+                },
+            ),
     ]
 }
 

@@ -22,7 +22,8 @@ use quadwalk_core::{
     UnitQuaternion, Vector2, Vector3,
 };
 use quadwalk_link::{
-    Event, Fault, HostMessage, Phase, Rejection, Report, Request, Telemetry, VERSION, decode,
+    BusCounters, BusError, BusOp, Event, Fault, HostMessage, Phase, Rejection, Report, Request,
+    ResetReason, Telemetry, VERSION, decode,
 };
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -58,9 +59,9 @@ fn pinned_crc<M: Serialize + DeserializeOwned + PartialEq + Debug>(
 }
 
 #[test]
-fn the_version_is_2() {
+fn the_version_is_3() {
     // Bumping VERSION changes every frame below: update them together.
-    assert_eq!(VERSION, 2);
+    assert_eq!(VERSION, 3);
 }
 
 #[test]
@@ -74,7 +75,7 @@ fn ping() {
     // 03 COBS: the next zero is 3 bytes on | 02 VERSION | 01 seq 1 | (00) Request::Ping |
     // 08 COBS: no zero in the next 7 bytes | c0 84 3d host_time_us 1 000 000 (varint) |
     // 06 ae 42 57 CRC-32 0x5742ae06 of 02 01 00 c0 84 3d | 00 delimiter.
-    pinned(&ping, "03020108c0843d06ae425700");
+    pinned(&ping, "03030108c0843da37d1e9c00");
 }
 
 #[test]
@@ -89,8 +90,8 @@ fn stand_at_a_step() {
     pinned(
         &stand,
         concat!(
-            "0502ac0201010101010101010101010101010101010101010101010101010101",
-            "010101010101010109cdcc4c3e0ad7233e01038040010801f4039bd367fd00",
+            "0503ac0201010101010101010101010101010101010101010101010101010101",
+            "010101010101010109cdcc4c3e0ad7233e01038040010801f403ff01cde500",
         ),
     );
 }
@@ -115,9 +116,9 @@ fn a_custom_gait_now() {
     pinned(
         &custom,
         concat!(
-            "040202010101023f01010101010380be01010101010101010101010101010101",
+            "040302010101023f01010101010380be01010101010101010101010101010101",
             "0101010101010109cdcc4c3e0ad7233e0104804006010101010101023f010380",
-            "3e0103403f01055bcc217900",
+            "3e0103403f010530f4472000",
         ),
     );
 }
@@ -129,7 +130,7 @@ fn ack() {
             seq: 300,
             step: 500,
         },
-        "020209ac02f4037807ea1100",
+        "020309ac02f403ddd4b6da00",
     );
 }
 
@@ -141,16 +142,28 @@ fn rejected_steering() {
             Input::Speed,
         ))),
     };
-    pinned(&rejected, "0402010401070109d732e85400");
+    pinned(&rejected, "040301040107010963399ff200");
 }
 
 #[test]
 fn fault_event() {
     let event = Report::Event {
         step: 70_000,
-        event: Event::Fault(Fault::Write),
+        event: Event::Fault(Fault {
+            op: BusOp::Write,
+            cause: BusError::StuckBus,
+        }),
     };
-    pinned(&event, "0c0203f0a20404016460533700");
+    pinned(&event, "0d0303f0a204040103884849cd00");
+}
+
+#[test]
+fn boot_event_after_a_watchdog_reset() {
+    let event = Report::Event {
+        step: 1,
+        event: Event::Boot(ResetReason::Watchdog),
+    };
+    pinned(&event, "0a030301070145eeb3aa00");
 }
 
 /// A tick whose every field holds its own value, exactly representable, so the frame shows
@@ -231,9 +244,20 @@ fn synthetic_telemetry() {
         mode: Mode::Walk,
         rejected_frames: 3,
         overruns: 1,
+        reset: ResetReason::PowerOn,
+        bus: BusCounters {
+            nack: 1,
+            arbitration_loss: 2,
+            timeout: 3,
+            stuck_bus: 4,
+            other: 5,
+            retries: 6,
+            failed_steps: 7,
+            faults: 200,
+        },
         tick: synthetic_tick(),
     });
-    pinned_crc(&telemetry, 709, 0xd406_98fa);
+    pinned_crc(&telemetry, 719, 0x6493_ae48);
 }
 
 /// Telemetry of the seed robot after 1.5 s of trotting forward and turning (150 ticks of
@@ -262,7 +286,9 @@ fn telemetry_of_a_walking_body() {
         mode: Mode::Walk,
         rejected_frames: 0,
         overruns: 0,
+        reset: ResetReason::PowerOn,
+        bus: BusCounters::default(),
         tick,
     });
-    pinned_crc(&telemetry, 707, 0x9ee3_1c26);
+    pinned_crc(&telemetry, 716, 0x6f60_f5fc);
 }

@@ -15,8 +15,8 @@ use proptest::test_runner::FileFailurePersistence;
 use quadwalk_core::{Command, CommandError, Gait, Input, Mode, SteeringError, TickOutput};
 use quadwalk_link::fuzzing::frame_packet;
 use quadwalk_link::{
-    DecodeError, Decoder, EncodeError, Fault, HostMessage, MAX_FRAME, MAX_PACKET, Phase, Report,
-    Request, Telemetry, VERSION, decode, encode,
+    BusError, BusOp, DecodeError, Decoder, EncodeError, Fault, HostMessage, MAX_FRAME, MAX_PACKET,
+    Phase, Report, Request, ResetReason, Telemetry, VERSION, decode, encode,
 };
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -139,6 +139,24 @@ fn every_report_round_trips() {
         }),
         FAULTS,
         fault_kind,
+    );
+    assert_covers(
+        "Fault::cause",
+        events.iter().filter_map(|e| match e {
+            quadwalk_link::Event::Fault(f) => Some(f.cause),
+            _ => None,
+        }),
+        BUS_ERRORS,
+        bus_error_kind,
+    );
+    assert_covers(
+        "Event::Boot",
+        events.iter().filter_map(|e| match e {
+            quadwalk_link::Event::Boot(r) => Some(*r),
+            _ => None,
+        }),
+        RESET_REASONS,
+        reset_reason_kind,
     );
     let telemetry: Vec<&Telemetry> = reports
         .iter()
@@ -353,10 +371,15 @@ fn widest(tick: TickOutput) -> Report {
     Report::Telemetry(Telemetry {
         step: u64::MAX,
         time_us: u64::MAX,
-        phase: Phase::Fault(Fault::Enable),
+        phase: Phase::Fault(Fault {
+            op: BusOp::Disable,
+            cause: BusError::Other,
+        }),
         mode: Mode::Home,
         rejected_frames: u32::MAX,
         overruns: u32::MAX,
+        reset: ResetReason::Unknown,
+        bus: counters(u32::MAX),
         tick: TickOutput {
             tick: u64::MAX,
             gait: Gait::Custom([0.0, 0.25, 0.5, 0.75]),
@@ -402,7 +425,7 @@ fn the_largest_telemetry_frame_fits_with_margin() {
     assert!(worst_frame <= MAX_FRAME);
     // As `MAX_PACKET`'s docs in frame.rs say.
     assert_eq!(
-        packet_len, 756,
+        packet_len, 770,
         "the longest telemetry packet changed: update MAX_PACKET's docs"
     );
 }

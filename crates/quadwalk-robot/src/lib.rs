@@ -6,8 +6,8 @@
 //! caller passes the time ([`Instant`]) to every call.
 //!
 //! ## Boot (seed §1.1)
-//! [`Robot::new`] starts [`Phase::Detached`] with the outputs off. Then, one [`Robot::step`] at a
-//! time:
+//! [`Robot::new`] starts [`Phase::Detached`] with the outputs off; step 1 sends
+//! [`Event::Boot`] with the reset reason. Then, one [`Robot::step`] at a time:
 //! 1. **attach** — [`ServoBus::attach`] configures the board (PCA9685: MODE1 sleep → PRE_SCALE
 //!    from [`quadwalk_core::Pca9685::prescale`] → wake with auto-increment → MODE2 totem-pole);
 //!    [`Event::Attached`];
@@ -71,10 +71,34 @@
 //! apply: they are what is being found). The telemetry's joints are the held ones. `Arm` turns
 //! the outputs off and runs the boot again.
 //!
-//! ## Safe state
-//! Any bus error enters [`Phase::Fault`]: [`ServoBus::disable_outputs`] (PCA9685: OE high, all
-//! channels full off, MODE1 sleep), [`Event::Fault`]; the robot stays there until `Arm`
-//! re-runs the boot. The firmware's panic handler drives the OE pin high itself.
+//! ## Servo-bus faults and the safe state
+//! Every [`ServoBus`] call returns in bounded time (the firmware bounds each LPI2C transfer;
+//! see its README) with an error its type classifies ([`ClassifyError`] →
+//! [`BusError`]: `Nack`, `ArbitrationLoss`, `Timeout`, `StuckBus` — SDA held low, the bus freed
+//! with nine clocks and a STOP before the error is reported —, `Bus`, `OutputEnable`,
+//! `Other`). No error is dropped: each failed transfer is counted under its error
+//! ([`BusCounters`], in every telemetry) and kept ([`Robot::last_error`]).
+//!
+//! - A failed call is tried again at once, up to [`Settings::bus_retries`] times (default 2:
+//!   three transfers, all within the control step).
+//! - A call that still fails makes a **failed step** (`failed_steps`): a write skips this
+//!   step's pulses (the PCA9685 keeps putting out the last ones; the body has ticked), a boot
+//!   call (attach, home pulses, enable) is tried again at the next step. Any call that
+//!   succeeds ends the run.
+//! - The [`Settings::fault_after`]-th failed step in a row (default 3: 30 ms at 100 Hz)
+//!   enters [`Phase::Fault`] with a [`Fault`] `{ op, cause }` (the operation, its last error)
+//!   and sends [`Event::Fault`]: [`ServoBus::disable_outputs`] (PCA9685: OE high, all channels
+//!   full off, MODE1 sleep). When the board does not answer that either, the OE pin is high
+//!   anyway (where wired) and every later step tries the registers again until the board
+//!   answers ([`Robot::outputs_off_pending`]).
+//! - `Arm` leaves the fault: the boot runs again from attach (a board still gone faults again
+//!   after `fault_after` steps). [`Action::Disarm`](quadwalk_link::Action::Disarm) enters the
+//!   same safe state on request.
+//!
+//! The firmware's panic handler drives the OE pin high itself; its hardware watchdog resets
+//! the processor when a control step stalls, and the next boot reports why
+//! ([`Robot::with_reset_reason`], [`Event::Boot`] at step 1, [`ResetReason`] in every
+//! telemetry).
 //!
 //! ## Units
 //! Time in microseconds ([`Instant`]) and milliseconds (settings); pulses in PCA9685 ticks
@@ -88,9 +112,11 @@ pub mod pca9685;
 mod robot;
 mod time;
 
-pub use bus::{OSCILLATOR_START_US, ServoBus};
+pub use bus::{ClassifyError, OSCILLATOR_START_US, ServoBus};
 pub use pca9685::{DEFAULT_ADDRESS, NoOutputEnable, Pca9685Bus, Pca9685Error};
 /// The link's types the robot's API uses.
-pub use quadwalk_link::{Event, Fault, Phase, Rejection};
+pub use quadwalk_link::{
+    BusCounters, BusError, BusOp, Event, Fault, Phase, Rejection, ResetReason,
+};
 pub use robot::{Robot, RobotError, Settings, SettingsError, Transmit};
 pub use time::Instant;

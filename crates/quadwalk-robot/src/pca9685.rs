@@ -33,7 +33,7 @@
 //! driver, where the robot spreads attach and restart over two control ticks. The eight
 //! register writes above are all this board needs.
 
-use crate::bus::ServoBus;
+use crate::bus::{ClassifyError, ServoBus};
 use embedded_hal::digital::OutputPin;
 use embedded_hal::i2c::I2c;
 use quadwalk_core::JointCommand;
@@ -96,6 +96,15 @@ pub enum Pca9685Error<I, P> {
     I2c(I),
     /// Driving the output-enable pin failed.
     OutputEnable(P),
+}
+
+impl<I: ClassifyError, P> ClassifyError for Pca9685Error<I, P> {
+    fn bus_error(&self) -> quadwalk_link::BusError {
+        match self {
+            Pca9685Error::I2c(e) => e.bus_error(),
+            Pca9685Error::OutputEnable(_) => quadwalk_link::BusError::OutputEnable,
+        }
+    }
 }
 
 impl<I: core::fmt::Debug, P: core::fmt::Debug> core::fmt::Display for Pca9685Error<I, P> {
@@ -177,7 +186,10 @@ pub fn burst(joints: &[[JointCommand; 3]; 4]) -> ([u8; BURST_MAX], usize) {
     (out, 1 + 4 * count)
 }
 
-impl<I: I2c, P: OutputPin> ServoBus for Pca9685Bus<I, P> {
+impl<I: I2c, P: OutputPin> ServoBus for Pca9685Bus<I, P>
+where
+    I::Error: ClassifyError,
+{
     type Error = Pca9685Error<I::Error, P::Error>;
 
     fn attach(&mut self, prescale: u8) -> Result<(), Self::Error> {

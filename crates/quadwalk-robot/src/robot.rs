@@ -1,13 +1,13 @@
 //! The robot application: boot sequence, the link's requests, the watchdog and the control step.
 
-use crate::bus::{OSCILLATOR_START_US, ServoBus};
+use crate::bus::{ClassifyError, OSCILLATOR_START_US, ServoBus};
 use crate::time::Instant;
 use quadwalk_core::{
     Body, BodyState, Command, ConfigError, JointCommand, Mode, RobotConfig, TickOutput,
 };
 use quadwalk_link::{
-    Action, Decoder, Event, Fault, HostMessage, MAX_FRAME, Phase, Rejection, Report, Request,
-    SCHEDULE_LEN, Telemetry, encode,
+    Action, BusCounters, BusError, BusOp, Decoder, Event, Fault, HostMessage, MAX_FRAME, Phase,
+    Rejection, Report, Request, ResetReason, SCHEDULE_LEN, Telemetry, encode,
 };
 
 /// Where the robot's frames go: the serial port's transmit queue on the robot, a recorder on
@@ -34,16 +34,28 @@ pub struct Settings {
     /// Control steps between [`Report::Telemetry`] frames at power-up; 0: none
     /// ([`Request::Telemetry`] changes it).
     pub telemetry_every: u16,
+    /// How many times a failed servo-bus call is tried again within its control step (so up to
+    /// `1 + bus_retries` transfers per call). Each transfer is bounded by the bus itself
+    /// ([`ServoBus`]); the firmware's bound times this count must fit in the control period.
+    pub bus_retries: u8,
+    /// Consecutive control steps whose bus call still failed after its retries before the
+    /// robot enters [`Phase::Fault`]; 1..=255. Until then a failed write only skips that step's
+    /// pulses (the board keeps putting out the last ones) and a failed boot call is tried
+    /// again at the next step.
+    pub fault_after: u8,
 }
 
 impl Settings {
     /// 100 Hz control, 250 ms watchdog, 1 s at home, telemetry every control step (the host
-    /// logs every joint command).
+    /// logs every joint command), 2 retries per bus call, the fault state after 3 failed steps
+    /// in a row (30 ms at 100 Hz).
     pub const DEFAULT: Settings = Settings {
         control_rate_hz: 100,
         watchdog_ms: 250,
         home_hold_ms: 1_000,
         telemetry_every: 1,
+        bus_retries: 2,
+        fault_after: 3,
     };
 
     /// The control step's period, microseconds (rounded down).
@@ -68,6 +80,9 @@ impl Settings {
         if self.watchdog_ms == 0 {
             return Err(SettingsError::Watchdog);
         }
+        if self.fault_after == 0 {
+            return Err(SettingsError::FaultAfter);
+        }
         Ok(())
     }
 }
@@ -85,6 +100,8 @@ pub enum SettingsError {
     ControlRate,
     /// `watchdog_ms` is zero.
     Watchdog,
+    /// `fault_after` is zero.
+    FaultAfter,
 }
 
 impl core::fmt::Display for SettingsError {
@@ -92,6 +109,7 @@ impl core::fmt::Display for SettingsError {
         f.write_str(match self {
             SettingsError::ControlRate => "control rate must be in 20..=1000 Hz",
             SettingsError::Watchdog => "watchdog time must be positive",
+            SettingsError::FaultAfter => "the fault state needs at least one failed step",
         })
     }
 }
@@ -177,11 +195,17 @@ pub struct Robot<B: ServoBus> {
     telemetry_every: u16,
     steps: u64,
     overruns: u32,
-    faults: u32,
     rejected_frames: u32,
     dropped_frames: u32,
     last_tick: TickOutput,
     last_error: Option<B::Error>,
+    bus_counters: BusCounters,
+    /// Consecutive control steps whose bus call failed after its retries.
+    failing_steps: u8,
+    /// The safe state was entered but the board's registers were not yet written (it did not
+    /// answer); every step in the safe state tries again.
+    outputs_off_pending: bool,
+    reset: ResetReason,
 }
 
 /// The command the robot holds while it boots: home, then stand.
@@ -218,12 +242,39 @@ impl<B: ServoBus> Robot<B> {
             telemetry_every: settings.telemetry_every,
             steps: 0,
             overruns: 0,
-            faults: 0,
             rejected_frames: 0,
             dropped_frames: 0,
             last_tick,
             last_error: None,
+            bus_counters: BusCounters::default(),
+            failing_steps: 0,
+            outputs_off_pending: false,
+            reset: ResetReason::Unknown,
         })
+    }
+
+    /// The robot with the reason its processor started (the firmware reads the reset
+    /// controller; [`ResetReason::Unknown`] by default): [`Event::Boot`] reports it at step 1,
+    /// and every telemetry carries it.
+    pub fn with_reset_reason(mut self, reason: ResetReason) -> Self {
+        self.reset = reason;
+        self
+    }
+
+    /// Why the processor started.
+    pub fn reset_reason(&self) -> ResetReason {
+        self.reset
+    }
+
+    /// The servo bus's counters since power-up.
+    pub fn bus_counters(&self) -> &BusCounters {
+        &self.bus_counters
+    }
+
+    /// True while the safe state waits for the board to answer so its outputs can be switched
+    /// off (the OE pin, where wired, is high already).
+    pub fn outputs_off_pending(&self) -> bool {
+        self.outputs_off_pending
     }
 
     /// The current phase.
@@ -277,9 +328,9 @@ impl<B: ServoBus> Robot<B> {
         self.overruns
     }
 
-    /// Bus faults since power-up.
+    /// Entries into [`Phase::Fault`] since power-up.
     pub fn faults(&self) -> u32 {
-        self.faults
+        self.bus_counters.faults
     }
 
     /// Frames received that did not decode (corrupt, truncated, foreign or malformed).
@@ -362,9 +413,13 @@ impl<B: ServoBus> Robot<B> {
             Request::Action(Action::Arm) => {
                 match self.state {
                     State::Fault(_) | State::Disarmed => {}
-                    // Outputs off first: the boot attaches, writes home, then enables.
+                    // Outputs off first: the boot attaches, writes home, then enables. When the
+                    // board does not answer, the attach (which drives OE high and puts the
+                    // board to sleep) does it; the error is counted either way.
                     State::Calibrating => {
-                        let _ = self.bus.disable_outputs();
+                        if self.bus_call(BusOp::Disable, B::disable_outputs).is_err() {
+                            self.outputs_off_pending = true;
+                        }
                     }
                     _ => return Err(Rejection::NotSafe),
                 }
@@ -372,6 +427,7 @@ impl<B: ServoBus> Robot<B> {
                 self.body = Body::at_home(config).map_err(|_| Rejection::NotSafe)?;
                 self.command = boot_command(Mode::Home);
                 self.clear_schedule();
+                self.failing_steps = 0;
                 self.state = State::Detached;
                 Ok(next)
             }
@@ -467,6 +523,9 @@ impl<B: ServoBus> Robot<B> {
         }
         self.last_step = Some(now);
         self.steps = self.steps.wrapping_add(1);
+        if self.steps == 1 {
+            self.send_event(1, Event::Boot(self.reset), out);
+        }
         if self.state == State::Ready {
             self.apply_schedule(self.steps);
         }
@@ -490,6 +549,8 @@ impl<B: ServoBus> Robot<B> {
             mode: self.command.mode,
             rejected_frames: self.rejected_frames,
             overruns: self.overruns,
+            reset: self.reset,
+            bus: self.bus_counters,
             tick: self.last_tick,
         }
     }
@@ -522,29 +583,32 @@ impl<B: ServoBus> Robot<B> {
         match self.state {
             State::Detached => {
                 let prescale = self.body.config().pca9685.prescale();
-                match self.bus.attach(prescale) {
-                    Ok(()) => {
-                        self.state = State::Attached { since: now };
-                        Some(Event::Attached)
-                    }
-                    Err(e) => Some(self.fault(Fault::Attach, e)),
+                if let Err(event) = self.step_call(BusOp::Attach, |bus| bus.attach(prescale)) {
+                    return event;
                 }
+                // Asleep with OE high: the outputs are off.
+                self.outputs_off_pending = false;
+                self.state = State::Attached { since: now };
+                Some(Event::Attached)
             }
             State::Attached { since } => {
                 if now.micros_since(since) < OSCILLATOR_START_US {
                     return None;
                 }
-                // The first pulses are the home pulses, written before the outputs go on.
-                if let Err(fault) = self.tick_and_write() {
-                    return Some(fault);
+                // The first pulses are the home pulses, written before the outputs go on; the
+                // body ticks once, so a failed write is tried again with the home pulses.
+                let home = self.body.clone().tick(self.settings.dt_s(), &self.command);
+                if let Err(event) =
+                    self.step_call(BusOp::Write, |bus| bus.write_pulses(&home.joints))
+                {
+                    return event;
                 }
-                match self.bus.enable_outputs() {
-                    Ok(()) => {
-                        self.state = State::Homing { since: now };
-                        Some(Event::Home)
-                    }
-                    Err(e) => Some(self.fault(Fault::Enable, e)),
+                if let Err(event) = self.step_call(BusOp::Enable, B::enable_outputs) {
+                    return event;
                 }
+                self.last_tick = self.body.tick(self.settings.dt_s(), &self.command);
+                self.state = State::Homing { since: now };
+                Some(Event::Home)
             }
             State::Homing { since } => {
                 let hold_us = u64::from(self.settings.home_hold_ms) * 1_000;
@@ -552,11 +616,11 @@ impl<B: ServoBus> Robot<B> {
                     self.command = boot_command(Mode::Stand);
                     self.state = State::ToWalkingPosition;
                 }
-                self.tick_and_write().err()
+                self.tick_and_write().err().flatten()
             }
             State::ToWalkingPosition => {
-                if let Err(fault) = self.tick_and_write() {
-                    return Some(fault);
+                if let Err(event) = self.tick_and_write() {
+                    return event;
                 }
                 if self.last_tick.state == BodyState::Standing {
                     self.state = State::Ready;
@@ -584,41 +648,99 @@ impl<B: ServoBus> Robot<B> {
                     event = Some(Event::Watchdog);
                 }
                 match self.tick_and_write() {
-                    Ok(()) => event,
-                    Err(fault) => Some(fault),
+                    // A fault outranks the watchdog's stop.
+                    Err(Some(fault)) => Some(fault),
+                    _ => event,
                 }
             }
             State::Calibrating => {
                 let held = self.last_tick.joints;
-                match self.bus.write_pulses(&held) {
-                    Ok(()) => None,
-                    Err(e) => Some(self.fault(Fault::Write, e)),
+                self.step_call(BusOp::Write, |bus| bus.write_pulses(&held))
+                    .err()
+                    .flatten()
+            }
+            State::Fault(_) | State::Disarmed => {
+                // The board did not answer when the outputs went off: try again every step
+                // until it does.
+                if self.outputs_off_pending
+                    && self.bus_call(BusOp::Disable, B::disable_outputs).is_ok()
+                {
+                    self.outputs_off_pending = false;
+                }
+                None
+            }
+        }
+    }
+
+    /// Ticks the body on the held command and writes its pulses (see [`Robot::step_call`]).
+    fn tick_and_write(&mut self) -> Result<(), Option<Event>> {
+        self.last_tick = self.body.tick(self.settings.dt_s(), &self.command);
+        let joints = self.last_tick.joints;
+        self.step_call(BusOp::Write, |bus| bus.write_pulses(&joints))
+    }
+
+    /// One bus call, tried again up to [`Settings::bus_retries`] times; every failed transfer
+    /// is counted under its error. The last error when every try failed.
+    fn bus_call<T>(
+        &mut self,
+        op: BusOp,
+        mut call: impl FnMut(&mut B) -> Result<T, B::Error>,
+    ) -> Result<T, (BusOp, BusError)> {
+        let mut tries: u8 = 0;
+        loop {
+            match call(&mut self.bus) {
+                Ok(value) => return Ok(value),
+                Err(error) => {
+                    let cause = error.bus_error();
+                    self.bus_counters.count(cause);
+                    self.last_error = Some(error);
+                    if tries >= self.settings.bus_retries {
+                        return Err((op, cause));
+                    }
+                    tries = tries.saturating_add(1);
+                    self.bus_counters.retries = self.bus_counters.retries.saturating_add(1);
                 }
             }
-            State::Fault(_) | State::Disarmed => None,
         }
     }
 
-    /// Ticks the body on the held command and writes its pulses; on a bus error enters the
-    /// safe state and returns the fault event.
-    fn tick_and_write(&mut self) -> Result<(), Event> {
-        self.last_tick = self.body.tick(self.settings.dt_s(), &self.command);
-        match self.bus.write_pulses(&self.last_tick.joints) {
-            Ok(()) => Ok(()),
-            Err(e) => Err(self.fault(Fault::Write, e)),
+    /// The control step's bus call ([`Robot::bus_call`]): a success ends a run of failed
+    /// steps; a failure after the retries is a failed step, and the
+    /// [`Settings::fault_after`]-th in a row enters the fault state (`Err(Some(event))`);
+    /// before that `Err(None)`: this step does nothing more on the bus.
+    fn step_call<T>(
+        &mut self,
+        op: BusOp,
+        call: impl FnMut(&mut B) -> Result<T, B::Error>,
+    ) -> Result<T, Option<Event>> {
+        match self.bus_call(op, call) {
+            Ok(value) => {
+                self.failing_steps = 0;
+                Ok(value)
+            }
+            Err((op, cause)) => {
+                self.bus_counters.failed_steps = self.bus_counters.failed_steps.saturating_add(1);
+                self.failing_steps = self.failing_steps.saturating_add(1);
+                if self.failing_steps < self.settings.fault_after {
+                    return Err(None);
+                }
+                self.failing_steps = 0;
+                Err(Some(self.fault(Fault { op, cause })))
+            }
         }
     }
 
-    fn fault(&mut self, fault: Fault, error: B::Error) -> Event {
-        self.faults = self.faults.saturating_add(1);
-        self.last_error = Some(error);
+    fn fault(&mut self, fault: Fault) -> Event {
+        self.bus_counters.faults = self.bus_counters.faults.saturating_add(1);
         self.enter_safe_state(State::Fault(fault));
         Event::Fault(fault)
     }
 
-    /// Disables the outputs (best effort: a second failure changes nothing) and enters `state`.
+    /// Disables the outputs and enters `state`. When the board does not answer (after the
+    /// retries) the failure is counted and every later step in the safe state tries again
+    /// ([`Robot::outputs_off_pending`]); the OE pin went high regardless where it is wired.
     fn enter_safe_state(&mut self, state: State) {
-        let _ = self.bus.disable_outputs();
+        self.outputs_off_pending = self.bus_call(BusOp::Disable, B::disable_outputs).is_err();
         self.clear_schedule();
         self.state = state;
     }

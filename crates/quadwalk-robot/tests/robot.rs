@@ -14,7 +14,8 @@ use quadwalk_core::{
 };
 use quadwalk_link::{Action, HostMessage, MAX_FRAME, Report, Request, SCHEDULE_LEN, encode};
 use quadwalk_robot::{
-    Event, Fault, Instant, Pca9685Bus, Phase, Rejection, Robot, ServoBus, Settings, Transmit,
+    BusError, BusOp, ClassifyError, Event, Fault, Instant, Pca9685Bus, Phase, Rejection,
+    ResetReason, Robot, ServoBus, Settings, Transmit,
 };
 
 const CONFIG: RobotConfig = RobotConfig::SEED;
@@ -33,33 +34,61 @@ enum Op {
     Disable,
 }
 
-/// A [`ServoBus`] that records every call and can be told to fail writes.
+/// A [`Recorder`]'s failure.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Failed(BusError);
+
+impl ClassifyError for Failed {
+    fn bus_error(&self) -> BusError {
+        self.0
+    }
+}
+
+/// A [`ServoBus`] that records every call and can be told to fail them: every call fails
+/// with `fail` while it is set, the next `fail_next` calls fail with `Nack`.
 #[derive(Default)]
 struct Recorder {
     ops: Vec<Op>,
-    fail_writes: bool,
+    fail: Option<BusError>,
+    fail_next: usize,
+    /// Calls that failed.
+    failed: usize,
+}
+
+impl Recorder {
+    fn call(&mut self, op: Op) -> Result<(), Failed> {
+        let error = self.fail.or_else(|| {
+            (self.fail_next > 0).then(|| {
+                self.fail_next -= 1;
+                BusError::Nack
+            })
+        });
+        match error {
+            Some(e) => {
+                self.failed += 1;
+                Err(Failed(e))
+            }
+            None => {
+                self.ops.push(op);
+                Ok(())
+            }
+        }
+    }
 }
 
 impl ServoBus for Recorder {
-    type Error = &'static str;
+    type Error = Failed;
     fn attach(&mut self, prescale: u8) -> Result<(), Self::Error> {
-        self.ops.push(Op::Attach(prescale));
-        Ok(())
+        self.call(Op::Attach(prescale))
     }
     fn write_pulses(&mut self, joints: &[[JointCommand; 3]; 4]) -> Result<(), Self::Error> {
-        if self.fail_writes {
-            return Err("bus stuck");
-        }
-        self.ops.push(Op::Write(pulses(joints)));
-        Ok(())
+        self.call(Op::Write(pulses(joints)))
     }
     fn enable_outputs(&mut self) -> Result<(), Self::Error> {
-        self.ops.push(Op::Enable);
-        Ok(())
+        self.call(Op::Enable)
     }
     fn disable_outputs(&mut self) -> Result<(), Self::Error> {
-        self.ops.push(Op::Disable);
-        Ok(())
+        self.call(Op::Disable)
     }
 }
 
@@ -228,15 +257,18 @@ impl<B: ServoBus> Rig<B> {
         panic!("no {event:?} within 10 s; saw {seen:?}");
     }
 
+    /// The events sent after the boot event (checked: step 1, reason unknown).
     fn events(&self) -> Vec<(u64, Event)> {
-        self.wire
-            .reports
-            .iter()
-            .filter_map(|r| match r {
-                Report::Event { step, event } => Some((*step, *event)),
-                _ => None,
-            })
-            .collect()
+        let mut events = self.wire.reports.iter().filter_map(|r| match r {
+            Report::Event { step, event } => Some((*step, *event)),
+            _ => None,
+        });
+        assert_eq!(
+            events.next(),
+            Some((1, Event::Boot(ResetReason::Unknown))),
+            "the boot event comes first"
+        );
+        events.collect()
     }
 
     fn telemetry(&self) -> Vec<quadwalk_link::Telemetry> {
@@ -380,6 +412,16 @@ fn one_control_tick_is_one_auto_increment_burst() {
     oe.done();
 }
 
+/// No retries, the fault state at the first failed step: the exact transactions of a fault.
+fn strict() -> Settings {
+    Settings {
+        telemetry_every: 0,
+        bus_retries: 0,
+        fault_after: 1,
+        ..Settings::DEFAULT
+    }
+}
+
 #[test]
 fn an_i2c_error_at_start_up_disables_the_outputs() {
     let mut i2c = I2cMock::new(&[
@@ -389,11 +431,16 @@ fn an_i2c_error_at_start_up_disables_the_outputs() {
         I2c::write(0x40, vec![0x00, 0x30]),
     ]);
     let mut oe = PinMock::new(&[Pin::set(State::High), Pin::set(State::High)]);
-    let mut rig = Rig::new(Pca9685Bus::new(i2c.clone(), oe.clone()));
-    assert_eq!(rig.step(), Some(Event::Fault(Fault::Attach)));
-    assert_eq!(rig.robot.phase(), Phase::Fault(Fault::Attach));
+    let mut rig = Rig::with_settings(Pca9685Bus::new(i2c.clone(), oe.clone()), strict());
+    let fault = Fault {
+        op: BusOp::Attach,
+        cause: BusError::Other,
+    };
+    assert_eq!(rig.step(), Some(Event::Fault(fault)));
+    assert_eq!(rig.robot.phase(), Phase::Fault(fault));
     assert!(rig.robot.phase().is_safe());
-    assert_eq!(rig.events(), [(1, Event::Fault(Fault::Attach))]);
+    assert_eq!(rig.events(), [(1, Event::Fault(fault))]);
+    assert!(!rig.robot.outputs_off_pending());
     // Nothing more goes on the bus (the mocks would panic on an unexpected transaction).
     for _ in 0..10 {
         assert_eq!(rig.step(), None);
@@ -415,7 +462,7 @@ fn an_i2c_error_on_a_tick_disables_the_outputs() {
         I2c::write(0x40, vec![0x01, 0x04]),
     ]);
     let mut oe = PinMock::new(&[Pin::set(State::High)]);
-    let mut rig = Rig::new(Pca9685Bus::new(i2c.clone(), oe.clone()));
+    let mut rig = Rig::with_settings(Pca9685Bus::new(i2c.clone(), oe.clone()), strict());
     rig.step();
     let mut twin = Body::at_home(CONFIG).unwrap();
     let home = twin.tick(DT, &home_command());
@@ -425,8 +472,13 @@ fn an_i2c_error_on_a_tick_disables_the_outputs() {
         I2c::write(0x40, vec![0x00, 0x30]),
     ]);
     oe.update_expectations(&[Pin::set(State::High)]);
-    assert_eq!(rig.step(), Some(Event::Fault(Fault::Write)));
-    assert_eq!(rig.robot.phase(), Phase::Fault(Fault::Write));
+    let fault = Fault {
+        op: BusOp::Write,
+        cause: BusError::ArbitrationLoss,
+    };
+    assert_eq!(rig.step(), Some(Event::Fault(fault)));
+    assert_eq!(rig.robot.phase(), Phase::Fault(fault));
+    assert_eq!(rig.robot.bus_counters().arbitration_loss, 1);
     assert!(matches!(
         rig.robot.last_error(),
         Some(quadwalk_robot::Pca9685Error::I2c(
@@ -1112,15 +1164,34 @@ fn a_fault_while_walking_stops_all_output_until_re_armed() {
     let mut rig = ready_rig();
     rig.ask(now_command(walk(1.0, 0.0)));
     rig.step();
-    rig.robot.bus_mut().fail_writes = true;
-    assert_eq!(rig.step(), Some(Event::Fault(Fault::Write)));
-    assert_eq!(rig.robot.bus().ops.last(), Some(&Op::Disable));
+    let n = rig.robot.bus().ops.len();
+    rig.robot.bus_mut().fail = Some(BusError::Timeout);
+    // Three failed steps in a row (each tried three times): the third enters the fault.
+    assert_eq!(rig.step(), None);
+    assert_eq!(rig.step(), None);
+    rig.robot.bus_mut().fail = None;
+    rig.robot.bus_mut().fail_next = 3;
+    let fault = Fault {
+        op: BusOp::Write,
+        cause: BusError::Nack,
+    };
+    assert_eq!(rig.step(), Some(Event::Fault(fault)));
+    assert_eq!(
+        rig.robot.bus().ops[n..],
+        [Op::Disable],
+        "nothing written, then off"
+    );
+    let counters = *rig.robot.bus_counters();
+    assert_eq!((counters.timeout, counters.nack), (6, 3));
+    assert_eq!(counters.retries, 6);
+    assert_eq!(counters.failed_steps, 3);
+    assert_eq!(counters.faults, 1);
     let n = rig.robot.bus().ops.len();
     for _ in 0..50 {
         assert_eq!(rig.step(), None);
     }
     assert_eq!(rig.robot.bus().ops.len(), n, "no output in the safe state");
-    assert_eq!(rig.robot.phase(), Phase::Fault(Fault::Write));
+    assert_eq!(rig.robot.phase(), Phase::Fault(fault));
     assert_eq!(rig.robot.faults(), 1);
     assert_eq!(
         rig.ask(now_command(walk(1.0, 0.0))),
@@ -1128,9 +1199,178 @@ fn a_fault_while_walking_stops_all_output_until_re_armed() {
     );
 
     // Re-arm: the whole boot again, from attach.
-    rig.robot.bus_mut().fail_writes = false;
     rig.rearm();
     assert_eq!(rig.robot.bus().ops[n], Op::Attach(101));
+}
+
+#[test]
+fn a_failed_transfer_retried_within_its_step_changes_nothing_but_the_counters() {
+    let mut rig = ready_rig();
+    rig.ask(now_command(walk(1.0, 0.0)));
+    let mut twin = ready_rig();
+    twin.ask(now_command(walk(1.0, 0.0)));
+    for i in 0..100 {
+        // Two of every step's three tries fail on every other step.
+        rig.robot.bus_mut().fail_next = if i % 2 == 0 { 2 } else { 0 };
+        assert_eq!(rig.step(), None);
+        twin.step();
+        rig.send(Request::Ping { host_time_us: 0 });
+        twin.send(Request::Ping { host_time_us: 0 });
+    }
+    assert_eq!(rig.robot.bus().writes(), twin.robot.bus().writes());
+    let counters = *rig.robot.bus_counters();
+    assert_eq!((counters.nack, counters.retries), (100, 100));
+    assert_eq!((counters.failed_steps, counters.faults), (0, 0));
+    assert_eq!(rig.robot.phase(), Phase::Ready);
+}
+
+#[test]
+fn fewer_failed_steps_in_a_row_than_the_limit_skip_those_writes_only() {
+    let mut rig = ready_rig();
+    rig.ask(now_command(walk(1.0, 0.0)));
+    for _ in 0..20 {
+        let writes = rig.robot.bus().writes().len();
+        // Two failed steps (every try), then one that writes.
+        rig.robot.bus_mut().fail = Some(BusError::StuckBus);
+        assert_eq!(rig.step(), None);
+        assert_eq!(rig.step(), None);
+        rig.robot.bus_mut().fail = None;
+        assert_eq!(rig.step(), None);
+        assert_eq!(rig.robot.bus().writes().len(), writes + 1);
+        assert_eq!(
+            rig.robot.bus().writes().last(),
+            Some(&pulses(rig.robot.joints()))
+        );
+        rig.send(Request::Ping { host_time_us: 0 });
+    }
+    let counters = *rig.robot.bus_counters();
+    assert_eq!(counters.stuck_bus, 20 * 2 * 3);
+    assert_eq!((counters.failed_steps, counters.faults), (40, 0));
+    assert_eq!(rig.robot.phase(), Phase::Ready);
+}
+
+#[test]
+fn the_outputs_go_off_as_soon_as_the_board_answers_again() {
+    let mut rig = ready_rig();
+    rig.robot.bus_mut().fail = Some(BusError::Nack);
+    let n = rig.robot.bus().ops.len();
+    for _ in 0..2 {
+        assert_eq!(rig.step(), None);
+    }
+    let fault = Fault {
+        op: BusOp::Write,
+        cause: BusError::Nack,
+    };
+    assert_eq!(rig.step(), Some(Event::Fault(fault)));
+    // The disable failed too (three tries): pending, tried every step.
+    assert!(rig.robot.outputs_off_pending());
+    assert_eq!(rig.robot.bus().failed, 3 * 3 + 3);
+    for i in 1..=5 {
+        assert_eq!(rig.step(), None);
+        assert_eq!(rig.robot.bus().failed, 12 + 3 * i);
+    }
+    assert_eq!(rig.robot.bus().ops.len(), n, "nothing reached the board");
+    rig.robot.bus_mut().fail = None;
+    assert_eq!(rig.step(), None);
+    assert!(!rig.robot.outputs_off_pending());
+    assert_eq!(rig.robot.bus().ops[n..], [Op::Disable]);
+    for _ in 0..5 {
+        rig.step();
+    }
+    assert_eq!(rig.robot.bus().ops.len(), n + 1, "once");
+    assert_eq!(rig.robot.phase(), Phase::Fault(fault));
+    assert_eq!(rig.robot.telemetry(at(rig.now_ms)).bus.nack, 12 + 15);
+    rig.rearm();
+}
+
+#[test]
+fn a_board_that_never_answers_at_boot_is_a_fault_and_arm_tries_again() {
+    let mut rig = Rig::new(Recorder {
+        fail: Some(BusError::Timeout),
+        ..Recorder::default()
+    });
+    assert_eq!(rig.step(), None);
+    assert_eq!(rig.step(), None);
+    let fault = Fault {
+        op: BusOp::Attach,
+        cause: BusError::Timeout,
+    };
+    assert_eq!(rig.step(), Some(Event::Fault(fault)));
+    assert_eq!(rig.events(), [(3, Event::Fault(fault))]);
+    assert!(rig.robot.phase().is_safe());
+    // Arm while the board is still gone: the same fault after the same three steps.
+    assert!(matches!(
+        rig.ask(Request::Action(Action::Arm)),
+        Answer::Ack(_)
+    ));
+    assert_eq!(rig.step(), None);
+    assert_eq!(rig.step(), None);
+    assert_eq!(rig.step(), Some(Event::Fault(fault)));
+    assert_eq!(rig.robot.faults(), 2);
+    rig.robot.bus_mut().fail = None;
+    rig.rearm();
+    assert!(!rig.robot.outputs_off_pending());
+}
+
+#[test]
+fn the_boot_event_and_the_telemetry_carry_the_reset_reason() {
+    let mut wire = Wire::default();
+    let mut robot = Robot::new(Recorder::default(), CONFIG, Settings::DEFAULT)
+        .unwrap()
+        .with_reset_reason(ResetReason::Watchdog);
+    assert_eq!(robot.step(at(10), &mut wire), Some(Event::Attached));
+    robot.step(at(20), &mut wire);
+    assert_eq!(
+        wire.reports[0],
+        Report::Event {
+            step: 1,
+            event: Event::Boot(ResetReason::Watchdog)
+        }
+    );
+    let boots = wire
+        .reports
+        .iter()
+        .filter(|r| {
+            matches!(
+                r,
+                Report::Event {
+                    event: Event::Boot(_),
+                    ..
+                }
+            )
+        })
+        .count();
+    assert_eq!(boots, 1, "once, at step 1");
+    let telemetry: Vec<_> = wire
+        .reports
+        .iter()
+        .filter_map(Report::as_telemetry)
+        .collect();
+    assert_eq!(telemetry.len(), 2);
+    assert!(telemetry.iter().all(|t| t.reset == ResetReason::Watchdog));
+}
+
+#[test]
+fn a_failed_disable_on_leaving_calibration_is_counted_and_the_boot_turns_the_outputs_off() {
+    let mut rig = ready_rig();
+    rig.ask(Request::ServoMove {
+        leg: LegId::RightFront,
+        joint: Joint::Femur,
+        servo_deg: 100.0,
+    });
+    rig.step();
+    assert_eq!(rig.robot.phase(), Phase::Calibrating);
+    rig.robot.bus_mut().fail_next = 3;
+    let n = rig.robot.bus().ops.len();
+    assert!(matches!(
+        rig.ask(Request::Action(Action::Arm)),
+        Answer::Ack(_)
+    ));
+    assert!(rig.robot.outputs_off_pending());
+    assert_eq!(rig.robot.bus_counters().nack, 3);
+    assert_eq!(rig.step(), Some(Event::Attached));
+    assert!(!rig.robot.outputs_off_pending());
+    assert_eq!(rig.robot.bus().ops[n..], [Op::Attach(101)]);
 }
 
 #[test]

@@ -558,6 +558,8 @@ mod tests {
             mode: quadwalk_core::Mode::Stand,
             rejected_frames: rejected,
             overruns: 0,
+            reset: quadwalk_link::ResetReason::PowerOn,
+            bus: quadwalk_link::BusCounters::default(),
             tick: body.tick(0.01, &quadwalk_core::Command::STAND),
         }))
     }

@@ -11,8 +11,8 @@ use quadwalk_core::{
     SteeringError, TickOutput,
 };
 use quadwalk_link::{
-    Action, DecodeError, Decoder, Event, Fault, HostMessage, MAX_FRAME, Phase, Rejection, Report,
-    Request, Telemetry, encode,
+    Action, BusCounters, BusError, BusOp, DecodeError, Decoder, Event, Fault, HostMessage,
+    MAX_FRAME, Phase, Rejection, Report, Request, ResetReason, Telemetry, encode,
 };
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -90,16 +90,43 @@ pub fn rejection_kind(r: Rejection) -> usize {
     }
 }
 
-pub const FAULTS: usize = 3;
+pub const FAULTS: usize = 4;
 pub fn fault_kind(f: Fault) -> usize {
-    match f {
-        Fault::Attach => 0,
-        Fault::Write => 1,
-        Fault::Enable => 2,
+    match f.op {
+        BusOp::Attach => 0,
+        BusOp::Write => 1,
+        BusOp::Enable => 2,
+        BusOp::Disable => 3,
     }
 }
 
-pub const EVENTS: usize = 7;
+pub const BUS_ERRORS: usize = 7;
+pub fn bus_error_kind(e: BusError) -> usize {
+    match e {
+        BusError::Nack => 0,
+        BusError::ArbitrationLoss => 1,
+        BusError::Timeout => 2,
+        BusError::StuckBus => 3,
+        BusError::Bus => 4,
+        BusError::OutputEnable => 5,
+        BusError::Other => 6,
+    }
+}
+
+pub const RESET_REASONS: usize = 7;
+pub fn reset_reason_kind(r: ResetReason) -> usize {
+    match r {
+        ResetReason::PowerOn => 0,
+        ResetReason::Watchdog => 1,
+        ResetReason::Lockup => 2,
+        ResetReason::Pin => 3,
+        ResetReason::Debugger => 4,
+        ResetReason::Overheat => 5,
+        ResetReason::Unknown => 6,
+    }
+}
+
+pub const EVENTS: usize = 8;
 pub fn event_kind(e: Event) -> usize {
     match e {
         Event::Attached => 0,
@@ -109,6 +136,7 @@ pub fn event_kind(e: Event) -> usize {
         Event::Fault(_) => 4,
         Event::Disarmed => 5,
         Event::Calibrating => 6,
+        Event::Boot(_) => 7,
     }
 }
 
@@ -182,7 +210,36 @@ pub fn report_kind(r: &Report) -> usize {
 
 pub const ALL_INPUTS: [Input; INPUTS] = Input::ALL;
 
-pub const ALL_FAULTS: [Fault; FAULTS] = [Fault::Attach, Fault::Write, Fault::Enable];
+pub const ALL_BUS_OPS: [BusOp; FAULTS] =
+    [BusOp::Attach, BusOp::Write, BusOp::Enable, BusOp::Disable];
+
+pub const ALL_BUS_ERRORS: [BusError; BUS_ERRORS] = [
+    BusError::Nack,
+    BusError::ArbitrationLoss,
+    BusError::Timeout,
+    BusError::StuckBus,
+    BusError::Bus,
+    BusError::OutputEnable,
+    BusError::Other,
+];
+
+pub const ALL_RESET_REASONS: [ResetReason; RESET_REASONS] = [
+    ResetReason::PowerOn,
+    ResetReason::Watchdog,
+    ResetReason::Lockup,
+    ResetReason::Pin,
+    ResetReason::Debugger,
+    ResetReason::Overheat,
+    ResetReason::Unknown,
+];
+
+/// Every operation with every error.
+pub fn all_faults() -> Vec<Fault> {
+    ALL_BUS_OPS
+        .iter()
+        .flat_map(|&op| ALL_BUS_ERRORS.map(|cause| Fault { op, cause }))
+        .collect()
+}
 
 pub const ALL_MODES: [Mode; MODES] = [Mode::Walk, Mode::Stand, Mode::Home];
 
@@ -238,7 +295,8 @@ pub fn all_events() -> Vec<Event> {
         Event::Disarmed,
         Event::Calibrating,
     ];
-    events.extend(ALL_FAULTS.map(Event::Fault));
+    events.extend(all_faults().into_iter().map(Event::Fault));
+    events.extend(ALL_RESET_REASONS.map(Event::Boot));
     events
 }
 
@@ -252,7 +310,7 @@ pub fn all_phases() -> Vec<Phase> {
         Phase::Calibrating,
         Phase::Disarmed,
     ];
-    phases.extend(ALL_FAULTS.map(Phase::Fault));
+    phases.extend(all_faults().into_iter().map(Phase::Fault));
     phases
 }
 
@@ -340,6 +398,20 @@ pub fn all_host_messages() -> Vec<HostMessage> {
         .collect()
 }
 
+/// Bus counters, each distinct, from `base`.
+pub fn counters(base: u32) -> BusCounters {
+    BusCounters {
+        nack: base,
+        arbitration_loss: base.wrapping_add(1),
+        timeout: base.wrapping_add(2),
+        stuck_bus: base.wrapping_add(3),
+        other: base.wrapping_add(4),
+        retries: base.wrapping_add(5),
+        failed_steps: base.wrapping_add(6),
+        faults: base.wrapping_add(7),
+    }
+}
+
 /// One control step's telemetry.
 pub fn telemetry(step: u64, phase: Phase, mode: Mode, tick: TickOutput) -> Report {
     Report::Telemetry(Telemetry {
@@ -349,6 +421,8 @@ pub fn telemetry(step: u64, phase: Phase, mode: Mode, tick: TickOutput) -> Repor
         mode,
         rejected_frames: (step % 7) as u32,
         overruns: (step % 3) as u32,
+        reset: ALL_RESET_REASONS[(step % RESET_REASONS as u64) as usize],
+        bus: counters(step as u32),
         tick,
     })
 }
