@@ -59,7 +59,7 @@ pub const STAGES: &[Stage] = &[
     },
     Stage {
         name: "fresh",
-        title: "viewer built as `cargo viewer` builds it, pkg-config hidden (PKG_CONFIG=/bin/false): builds, one-line gamepad hint",
+        title: "viewer as `cargo viewer` builds it: gamepad here; pkg-config hidden (PKG_CONFIG=/bin/false), it builds without and says so in one line",
         run: fresh,
     },
     Stage {
@@ -139,7 +139,20 @@ fn clippy(ctx: &Ctx) -> Result<(), Error> {
 /// (which the build scripts' `pkg-config` crate and `cargo viewer` obey) makes every pkg-config
 /// look-up fail. `cargo xtask check-viewer` (the choice `cargo viewer` makes, then `cargo check`,
 /// which runs the same build scripts) must build the viewer and print the gamepad hint once.
+/// Here, where setup installed libudev-dev and pkg-config, `cargo viewer` must choose the gamepad
+/// (clippy's `--all-features` has built it).
 fn fresh(ctx: &Ctx) -> Result<(), Error> {
+    if !viewer::libudev_found() {
+        return Err(Error::Msg(format!(
+            "`pkg-config --exists {}` fails although setup installed libudev-dev and pkg-config: \
+             `cargo viewer` would leave the gamepad out",
+            viewer::LIBUDEV
+        )));
+    }
+    eprintln!(
+        "    pkg-config finds {}: `cargo viewer` builds the gamepad",
+        viewer::LIBUDEV
+    );
     let exe = std::env::current_exe()
         .map_err(|e| Error::Msg(format!("cannot find the running xtask: {e}")))?;
     let out = Cmd::new(exe)
