@@ -17,7 +17,15 @@
 //! `Starting` (the body shifts over before the first foot lifts, with COM compensation) →
 //! `Walking` → `Stopping` (every foot takes one last step to its standing point) → `Standing`.
 //! A gait change, the stand action and the home action all first bring the body to `Standing`,
-//! so none of them ever makes a foot jump.
+//! so none of them ever makes a foot jump. [`BodyState`] names the state; inside, each state
+//! carries the data only it has (`Moving` its timed move and where it ends, `Starting` its shift
+//! blend, `Stopping` the feet that have landed).
+//!
+//! # One tick, step by step
+//! `Body::tick` = `accept` (dt and command) → `slew` → `step_state` (one transition at most) →
+//! `run_gait` (feet, odometry, phase) → `compensation_shift` → `output`, which is `drive_servos`
+//! (`Home`, `Moving`) or `posture` + `place_feet` (IK, servo calibration), then `balance`
+//! (support polygon, COM, margin).
 
 use crate::config::RobotConfig;
 use crate::gait::{Gait, StepMotion, frac, swing_point};
@@ -268,8 +276,6 @@ struct Foot {
     position: Vector3<f32>,
     /// Where the current (or last) swing started, ground plane.
     liftoff: Vector2<f32>,
-    /// Touched down since the stop began.
-    landed: bool,
 }
 
 /// The footprint frame's pose on the ground, integrated from the stance feet's motion.
@@ -293,8 +299,12 @@ impl Odometry {
         let (sh, ch) = self.half_yaw;
         let (s, c) = (2.0 * sh * ch, ch * ch - sh * sh);
         self.position += Vector2::new(c * d.x - s * d.y, s * d.x + c * d.y);
-        self.yaw += dyaw;
-        self.half_yaw = (libm::sinf(0.5 * self.yaw), libm::cosf(0.5 * self.yaw));
+        // No turn leaves the yaw's bits as they are (it starts at +0 and so is never −0), and
+        // its sine and cosine with them.
+        if dyaw != 0.0 {
+            self.yaw += dyaw;
+            self.half_yaw = (libm::sinf(0.5 * self.yaw), libm::cosf(0.5 * self.yaw));
+        }
     }
 
     fn world_from_footprint(&self) -> Isometry3<f32> {
@@ -306,6 +316,156 @@ impl Odometry {
     }
 }
 
+/// A body shift that runs from `from` over [`SHIFT_TIME_S`], eased by [`smoothstep`].
+#[derive(Clone, Copy, Debug)]
+struct ShiftBlend {
+    from: Vector2<f32>,
+    elapsed_s: f32,
+}
+
+impl ShiftBlend {
+    /// A blend from no shift that has run its course.
+    const DONE: ShiftBlend = ShiftBlend {
+        from: Vector2::new(0.0, 0.0),
+        elapsed_s: SHIFT_TIME_S,
+    };
+
+    /// A blend that starts now from `from`.
+    fn starting_at(from: Vector2<f32>) -> ShiftBlend {
+        ShiftBlend {
+            from,
+            elapsed_s: 0.0,
+        }
+    }
+
+    fn progress(&self) -> f32 {
+        smoothstep(self.elapsed_s / SHIFT_TIME_S)
+    }
+
+    /// The shift on the way from `from` to `to`.
+    fn toward(&self, to: Vector2<f32>) -> Vector2<f32> {
+        self.from + (to - self.from) * self.progress()
+    }
+
+    /// The shift on the way from `from` back to none.
+    fn fade(&self) -> Vector2<f32> {
+        self.from * (1.0 - self.progress())
+    }
+}
+
+/// Where a timed servo move leaves the body.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum MoveEnd {
+    /// At the home degrees: [`State::Home`].
+    Home,
+    /// In the walking position, feet at their neutral points: [`State::Standing`].
+    Standing,
+}
+
+/// The state machine (see the module docs), each state with the data only it has; its public
+/// face is [`BodyState`]. A word-sized tag puts the timed move on a word boundary right after
+/// it, so that entering `Moving` copies it word by word (with a byte tag the copy took in the
+/// padding and ran byte by byte on the Cortex-M7).
+#[derive(Clone, Copy, Debug)]
+#[repr(u32)]
+enum State {
+    /// Servos held at their home degrees.
+    Home,
+    /// A timed servo move, and where it ends.
+    Moving {
+        timed_move: TimedMove,
+        then: MoveEnd,
+    },
+    /// Standing in the walking position.
+    Standing,
+    /// Shifting over before the first step: the blend from the standing shift to the plan.
+    Starting { blend: ShiftBlend },
+    /// Walking.
+    Walking,
+    /// The last steps: which feet have touched down since the stop began.
+    Stopping { landed: [bool; 4] },
+}
+
+impl State {
+    const fn kind(&self) -> BodyState {
+        match self {
+            State::Home => BodyState::Home,
+            State::Moving { .. } => BodyState::Moving,
+            State::Standing => BodyState::Standing,
+            State::Starting { .. } => BodyState::Starting,
+            State::Walking => BodyState::Walking,
+            State::Stopping { .. } => BodyState::Stopping,
+        }
+    }
+
+    /// The gait clock runs.
+    const fn is_walking(&self) -> bool {
+        matches!(self, State::Walking | State::Stopping { .. })
+    }
+
+    /// The servos follow degrees directly, with no posture and no feet.
+    const fn is_servo_driven(&self) -> bool {
+        matches!(self, State::Home | State::Moving { .. })
+    }
+}
+
+/// Where the body sits in the footprint frame this tick.
+#[derive(Clone, Copy, Debug)]
+struct Pose {
+    footprint_from_body: Isometry3<f32>,
+    /// No posture rotation, so the frames differ by a translation only.
+    upright: bool,
+}
+
+impl Pose {
+    fn new(translation: Vector3<f32>, rotation: UnitQuaternion<f32>, upright: bool) -> Pose {
+        Pose {
+            footprint_from_body: Isometry3::from_parts(Translation3::from(translation), rotation),
+            upright,
+        }
+    }
+
+    fn translation(&self) -> Vector3<f32> {
+        self.footprint_from_body.translation.vector
+    }
+
+    fn in_footprint(&self, p: &Vector3<f32>) -> Vector3<f32> {
+        if self.upright {
+            p + self.translation()
+        } else {
+            self.footprint_from_body
+                .transform_point(&(*p).into())
+                .coords
+        }
+    }
+
+    fn in_body(&self, p: &Vector3<f32>) -> Vector3<f32> {
+        let d = p - self.translation();
+        if self.upright {
+            d
+        } else {
+            self.footprint_from_body
+                .rotation
+                .inverse_transform_vector(&d)
+        }
+    }
+}
+
+/// The support polygon, the COM and the margin of one tick.
+struct Balance {
+    support: SupportPolygon,
+    com_m: Vector3<f32>,
+    com_ground_m: Vector2<f32>,
+    margin_m: f32,
+}
+
+const NO_LEG: LegPoints = LegPoints {
+    coax: Vector3::new(0.0, 0.0, 0.0),
+    femur: Vector3::new(0.0, 0.0, 0.0),
+    tibia: Vector3::new(0.0, 0.0, 0.0),
+    foot: Vector3::new(0.0, 0.0, 0.0),
+};
+
 /// The robot's body: all the state of the motion core. Feed it [`Body::tick`].
 #[derive(Clone, Debug)]
 pub struct Body {
@@ -315,20 +475,24 @@ pub struct Body {
     gait: Gait,
     /// The swing order when COM compensation applies to `gait`.
     sequence: Option<[(LegId, f32); 4]>,
-    state: BodyState,
-    timed_move: Option<TimedMove>,
-    move_ends_home: bool,
+    state: State,
+    /// The gait clock; it keeps its last value while standing.
     phase: f32,
     feet: [Foot; 4],
     neutral: [Vector2<f32>; 4],
     neutral_radius_m: f32,
     /// [`shift_gain`] of the mass model.
     shift_gain: f32,
+    /// Servo degrees of the walking position, the target of the move out of `Home`.
+    walking_deg: [[f32; 3]; 4],
     /// The angles last commanded (after the servo limits), also the fallback of an unreachable leg.
     angles: [JointAngles; 4],
+    /// The COM compensation's body shift, footprint frame.
     shift: Vector2<f32>,
-    blend_from: Vector2<f32>,
-    blend_elapsed_s: f32,
+    /// The shift's way back to none since the body last entered `Standing`: it runs while
+    /// standing and in an uncompensated gait, and stands still while the servos are driven.
+    settle: ShiftBlend,
+    /// The last tick's COM projection, the feedback of the compensation.
     com_ground: Vector2<f32>,
     odometry: Odometry,
     tick: u64,
@@ -340,34 +504,31 @@ impl Body {
         config.validate()?;
         let neutral = LegId::ALL.map(|leg| config.neutral_foot(leg));
         let neutral_radius_m = neutral.iter().map(crate::fpu::norm).sum::<f32>() / 4.0;
+        let angles = standing_angles(&config, &neutral)?;
         let mut body = Body {
             config,
             command: Command::STAND,
             steering: Steering::STAND,
             gait: Gait::Walk,
             sequence: None,
-            state: BodyState::Standing,
-            timed_move: None,
-            move_ends_home: false,
+            state: State::Standing,
             phase: 0.0,
             feet: neutral.map(|n| Foot {
                 position: Vector3::new(n.x, n.y, 0.0),
                 liftoff: n,
-                landed: true,
             }),
             neutral,
             neutral_radius_m,
             shift_gain: shift_gain(&config.mass),
-            angles: [JointAngles::default(); 4],
+            walking_deg: walking_deg(&config, &angles),
+            angles,
             shift: Vector2::zeros(),
-            blend_from: Vector2::zeros(),
-            blend_elapsed_s: SHIFT_TIME_S,
+            settle: ShiftBlend::DONE,
             com_ground: Vector2::zeros(),
             odometry: Odometry::START,
             tick: 0,
         };
         body.set_gait(Gait::Walk);
-        body.angles = body.standing_angles()?;
         // Seed the COM estimate with the standing pose.
         body.com_ground = body.output(None).com_ground_m;
         Ok(body)
@@ -377,7 +538,7 @@ impl Body {
     /// first `Walk` or `Stand` command moves it to the walking position with a timed move.
     pub fn at_home(config: RobotConfig) -> Result<Body, crate::config::ConfigError> {
         let mut body = Body::new(config)?;
-        body.state = BodyState::Home;
+        body.state = State::Home;
         let home = body.home_deg();
         for leg in LegId::ALL {
             for joint in Joint::ALL {
@@ -399,7 +560,7 @@ impl Body {
 
     /// The current state.
     pub fn state(&self) -> BodyState {
-        self.state
+        self.state.kind()
     }
 
     /// The last valid command.
@@ -407,34 +568,8 @@ impl Body {
         &self.command
     }
 
-    fn standing_angles(&self) -> Result<[JointAngles; 4], crate::config::ConfigError> {
-        let mut out = [JointAngles::default(); 4];
-        for leg in LegId::ALL {
-            let n = self.neutral[leg.index()];
-            let foot = Vector3::new(n.x, n.y, -self.config.stand.height_m);
-            out[leg.index()] =
-                leg::inverse_kinematics(&self.config.geometry, leg, &foot).map_err(|_| {
-                    crate::config::ConfigError::OutOfRange(crate::config::ConfigField::StandHeight)
-                })?;
-        }
-        Ok(out)
-    }
-
     fn home_deg(&self) -> [[f32; 3]; 4] {
         LegId::ALL.map(|leg| Joint::ALL.map(|joint| self.config.servo(leg, joint).home_deg))
-    }
-
-    fn walking_deg(&self) -> [[f32; 3]; 4] {
-        let angles = self.standing_angles().unwrap_or(self.angles);
-        LegId::ALL.map(|leg| {
-            Joint::ALL.map(|joint| {
-                let servo = self.config.servo(leg, joint);
-                // Timed moves run in degrees before the offset, within the limits.
-                servo
-                    .degrees_from_angle(angles[leg.index()].get(joint))
-                    .clamp(servo.min_deg, servo.max_deg)
-            })
-        })
     }
 
     fn set_gait(&mut self, gait: Gait) {
@@ -452,6 +587,25 @@ impl Body {
     /// reported in [`TickOutput::error`] and the tick runs on the last valid command (with no
     /// time step for an invalid `dt`); nothing here panics or yields NaN for finite input.
     pub fn tick(&mut self, dt: f32, command: &Command) -> TickOutput {
+        let (dt, error) = self.accept(dt, command);
+        self.tick += 1;
+        let motion_inputs = self.slew(dt);
+        self.step_state(dt, motion_inputs);
+        let (ground_speed_mps, yaw_rate_rps) = self.run_gait(dt);
+        // COM compensation (no time step, no change: the estimate below feeds back on itself).
+        if dt > 0.0 {
+            self.shift = self.compensation_shift(dt);
+        }
+        let mut out = self.output(error);
+        out.ground_speed_mps = ground_speed_mps;
+        out.yaw_rate_rps = yaw_rate_rps;
+        self.com_ground = out.com_ground_m;
+        out
+    }
+
+    /// The time step to run (0 for an invalid one), taking `command` if it is valid; the error
+    /// of whichever was rejected, the command's first.
+    fn accept(&mut self, dt: f32, command: &Command) -> (f32, Option<CommandError>) {
         let mut error = None;
         let dt = if dt.is_finite() && dt > 0.0 && dt <= MAX_DT_S {
             dt
@@ -466,11 +620,13 @@ impl Body {
                 Err(e) => error = Some(e),
             }
         }
-        self.tick += 1;
-        let command = self.command;
-        let gait_cfg = self.config.gait;
+        (dt, error)
+    }
 
-        // The steering the body slews toward: no motion while a stop is wanted.
+    /// Slews the steering toward the command's (no motion while a stop is wanted, no posture
+    /// while the servos are driven); true when motion inputs remain.
+    fn slew(&mut self, dt: f32) -> bool {
+        let command = &self.command;
         let must_stop = command.mode != Mode::Walk
             || command.gait != self.gait
             || command.steering.speed_mps <= 0.0;
@@ -480,7 +636,7 @@ impl Body {
             target.left = 0.0;
             target.turn = 0.0;
         }
-        if matches!(self.state, BodyState::Home | BodyState::Moving) {
+        if self.state.is_servo_driven() {
             target = Steering {
                 speed_mps: target.speed_mps,
                 ramp: target.ramp,
@@ -489,72 +645,106 @@ impl Body {
             };
         }
         self.steering
-            .slew_toward(&target, dt, gait_cfg.max_speed_mps);
-        let motion_inputs =
-            self.steering.forward != 0.0 || self.steering.left != 0.0 || self.steering.turn != 0.0;
+            .slew_toward(&target, dt, self.config.gait.max_speed_mps);
+        self.steering.forward != 0.0 || self.steering.left != 0.0 || self.steering.turn != 0.0
+    }
 
-        // State machine.
-        match self.state {
-            BodyState::Home => {
-                if command.mode != Mode::Home {
-                    self.begin_move(self.walking_deg(), false);
+    /// The state machine's transitions: at most one per tick.
+    fn step_state(&mut self, dt: f32, motion_inputs: bool) {
+        match &mut self.state {
+            State::Home => {
+                if self.command.mode != Mode::Home {
+                    self.begin_move(self.walking_deg, MoveEnd::Standing);
                 }
             }
-            BodyState::Moving => {
-                if let Some(m) = self.timed_move.as_mut() {
-                    m.advance(dt);
-                    if m.is_done() {
-                        self.state = if self.move_ends_home {
-                            BodyState::Home
-                        } else {
-                            self.reset_feet();
-                            BodyState::Standing
-                        };
-                        self.timed_move = None;
-                    }
-                }
-            }
-            BodyState::Standing => {
-                if command.gait != self.gait {
-                    self.set_gait(command.gait);
-                }
-                if command.mode == Mode::Home {
-                    self.begin_move(self.home_deg(), true);
-                } else if motion_inputs {
-                    self.phase = 0.0;
-                    for foot in &mut self.feet {
-                        foot.landed = false;
-                    }
-                    self.state = if self.sequence.is_some() {
-                        self.blend_from = self.shift;
-                        self.blend_elapsed_s = 0.0;
-                        BodyState::Starting
+            State::Moving { timed_move, then } => {
+                timed_move.advance(dt);
+                if timed_move.is_done() {
+                    if *then == MoveEnd::Standing {
+                        self.reset_feet();
+                        self.state = State::Standing;
                     } else {
-                        // Any shift left from a compensated gait keeps decaying (below).
-                        BodyState::Walking
-                    };
+                        self.state = State::Home;
+                    }
                 }
             }
-            BodyState::Starting => {
-                self.blend_elapsed_s += dt;
+            State::Standing => self.leave_standing(motion_inputs),
+            State::Starting { blend } => {
+                blend.elapsed_s += dt;
                 if !motion_inputs {
                     self.enter_standing();
-                } else if self.blend_elapsed_s >= SHIFT_TIME_S {
-                    self.state = BodyState::Walking;
+                } else if blend.elapsed_s >= SHIFT_TIME_S {
+                    self.state = State::Walking;
                 }
             }
-            BodyState::Walking | BodyState::Stopping => {
-                if !motion_inputs && self.state == BodyState::Walking {
-                    self.state = BodyState::Stopping;
-                    for foot in &mut self.feet {
-                        foot.landed = false;
-                    }
-                } else if motion_inputs && self.state == BodyState::Stopping {
-                    self.state = BodyState::Walking;
+            State::Walking => {
+                if !motion_inputs {
+                    self.state = State::Stopping { landed: [false; 4] };
+                }
+            }
+            State::Stopping { .. } => {
+                if motion_inputs {
+                    self.state = State::Walking;
                 }
             }
         }
+    }
 
+    /// From `Standing`: the new gait, then a home move, or the first step.
+    fn leave_standing(&mut self, motion_inputs: bool) {
+        if self.command.gait != self.gait {
+            self.set_gait(self.command.gait);
+        }
+        if self.command.mode == Mode::Home {
+            self.begin_move(self.home_deg(), MoveEnd::Home);
+        } else if motion_inputs {
+            self.phase = 0.0;
+            self.state = if self.sequence.is_some() {
+                State::Starting {
+                    blend: ShiftBlend::starting_at(self.shift),
+                }
+            } else {
+                // Any shift left from a compensated gait keeps settling.
+                State::Walking
+            };
+        }
+    }
+
+    fn begin_move(&mut self, to: [[f32; 3]; 4], then: MoveEnd) {
+        let from = LegId::ALL.map(|leg| {
+            Joint::ALL.map(|joint| {
+                let angle = self.angles[leg.index()].get(joint);
+                self.config.servo(leg, joint).degrees_from_angle(angle)
+            })
+        });
+        let timed_move = TimedMove::new(
+            from,
+            to,
+            self.config.servo_move_speed_dps,
+            self.steering.ramp,
+        );
+        self.state = State::Moving { timed_move, then };
+    }
+
+    fn enter_standing(&mut self) {
+        self.state = State::Standing;
+        self.settle = ShiftBlend::starting_at(self.shift);
+    }
+
+    fn reset_feet(&mut self) {
+        for (foot, n) in self.feet.iter_mut().zip(&self.neutral) {
+            foot.position = Vector3::new(n.x, n.y, 0.0);
+            foot.liftoff = *n;
+        }
+    }
+
+    /// The gait clock while walking: feet, odometry, phase, and the end of a stop once every
+    /// foot has landed. Returns the ground speed (m/s) and the yaw rate (rad/s).
+    fn run_gait(&mut self, dt: f32) -> (f32, f32) {
+        if !self.state.is_walking() {
+            return (0.0, 0.0);
+        }
+        let gait_cfg = &self.config.gait;
         let motion = step_motion(&self.config, &self.steering, self.neutral_radius_m);
         let stance = gait_cfg.stance_fraction;
         let cadence = self
@@ -562,104 +752,60 @@ impl Body {
             .speed_mps
             .max(MIN_CADENCE * gait_cfg.max_speed_mps);
         let cycle_s = gait_cfg.stride_m / cadence;
-        let mut ground_speed_mps = 0.0;
-        let mut yaw_rate_rps = 0.0;
-        if matches!(self.state, BodyState::Walking | BodyState::Stopping) {
-            let dphase = (dt / cycle_s).min(0.5 * stance.min(1.0 - stance));
-            self.advance_feet(&motion, dphase);
-            let (d, dyaw) = motion.body_motion(dphase / stance);
-            self.odometry.advance(&d, dyaw);
-            self.phase = frac(self.phase + dphase);
-            if self.state == BodyState::Stopping && self.feet.iter().all(|f| f.landed) {
+        let dphase = (dt / cycle_s).min(0.5 * stance.min(1.0 - stance));
+        let touched_down = self.advance_feet(&motion, dphase);
+        let (d, dyaw) = motion.body_motion(dphase / stance);
+        self.odometry.advance(&d, dyaw);
+        self.phase = frac(self.phase + dphase);
+        if let State::Stopping { landed } = &mut self.state {
+            for (landed, touched) in landed.iter_mut().zip(touched_down) {
+                *landed |= touched;
+            }
+            if landed.iter().all(|l| *l) {
                 self.reset_feet();
                 self.enter_standing();
             }
-            let stance_s = stance * cycle_s;
-            ground_speed_mps = crate::fpu::norm(&motion.translation_m) / stance_s;
-            yaw_rate_rps = motion.rotation_rad / stance_s;
         }
-
-        // COM compensation (no time step, no change: the estimate below feeds back on itself).
-        if dt > 0.0 {
-            self.shift = self.compensation_shift(dt);
-        }
-
-        let mut out = self.output(error);
-        out.ground_speed_mps = ground_speed_mps;
-        out.yaw_rate_rps = yaw_rate_rps;
-        self.com_ground = out.com_ground_m;
-        out
+        let stance_s = stance * cycle_s;
+        (
+            crate::fpu::norm(&motion.translation_m) / stance_s,
+            motion.rotation_rad / stance_s,
+        )
     }
 
     /// The body shift of the COM compensation for this tick.
     fn compensation_shift(&mut self, dt: f32) -> Vector2<f32> {
+        match (&self.state, &self.sequence) {
+            (State::Home | State::Moving { .. }, _) => Vector2::zeros(),
+            (State::Walking | State::Stopping { .. }, Some(seq)) => self.planned_shift(seq),
+            (State::Starting { blend }, seq) => blend.toward(match seq {
+                Some(seq) => self.planned_shift(seq),
+                None => Vector2::zeros(),
+            }),
+            (State::Standing | State::Walking | State::Stopping { .. }, _) => {
+                self.settle.elapsed_s += dt;
+                self.settle.fade()
+            }
+        }
+    }
+
+    /// The body shift that puts the COM on [`Body::plan_shift`]'s target.
+    fn planned_shift(&self, seq: &[(LegId, f32); 4]) -> Vector2<f32> {
         let gain = self.shift_gain;
         let unshifted_com = self.com_ground - self.shift * gain;
-        let planned = match self.sequence {
-            Some(seq)
-                if matches!(
-                    self.state,
-                    BodyState::Starting | BodyState::Walking | BodyState::Stopping
-                ) =>
-            {
-                self.plan_shift(&seq, &unshifted_com) / gain
-            }
-            _ => Vector2::zeros(),
-        };
-        match self.state {
-            BodyState::Walking | BodyState::Stopping if self.sequence.is_some() => planned,
-            BodyState::Starting => {
-                let s = smoothstep(self.blend_elapsed_s / SHIFT_TIME_S);
-                self.blend_from + (planned - self.blend_from) * s
-            }
-            BodyState::Standing | BodyState::Walking | BodyState::Stopping => {
-                self.blend_elapsed_s += dt;
-                self.blend_from * (1.0 - smoothstep(self.blend_elapsed_s / SHIFT_TIME_S))
-            }
-            BodyState::Home | BodyState::Moving => Vector2::zeros(),
-        }
-    }
-
-    fn begin_move(&mut self, to: [[f32; 3]; 4], ends_home: bool) {
-        let from = LegId::ALL.map(|leg| {
-            Joint::ALL.map(|joint| {
-                let angle = self.angles[leg.index()].get(joint);
-                self.config.servo(leg, joint).degrees_from_angle(angle)
-            })
-        });
-        let m = TimedMove::new(
-            from,
-            to,
-            self.config.servo_move_speed_dps,
-            self.steering.ramp,
-        );
-        self.timed_move = Some(m);
-        self.move_ends_home = ends_home;
-        self.state = BodyState::Moving;
-    }
-
-    fn enter_standing(&mut self) {
-        self.state = BodyState::Standing;
-        self.blend_from = self.shift;
-        self.blend_elapsed_s = 0.0;
-    }
-
-    fn reset_feet(&mut self) {
-        for (foot, n) in self.feet.iter_mut().zip(&self.neutral) {
-            foot.position = Vector3::new(n.x, n.y, 0.0);
-            foot.liftoff = *n;
-            foot.landed = true;
-        }
+        self.plan_shift(seq, &unshifted_com) / gain
     }
 
     /// Moves every foot through `dphase` of the gait: stance feet with the ground (all by the
     /// same rigid motion, so none slips), swing feet along the Bézier to their touchdown point.
-    fn advance_feet(&mut self, motion: &StepMotion, dphase: f32) {
+    /// Returns the feet that touched down.
+    fn advance_feet(&mut self, motion: &StepMotion, dphase: f32) -> [bool; 4] {
         let stance = self.config.gait.stance_fraction;
         let offsets = self.gait.offsets();
         // One rigid motion for every stance foot this tick, one for every touchdown point.
         let tick_move = motion.rigid(-dphase / stance);
         let touchdown_move = motion.rigid(0.5);
+        let mut touched_down = [false; 4];
         for leg in LegId::ALL {
             let i = leg.index();
             let neutral = self.neutral[i];
@@ -693,9 +839,10 @@ impl Body {
                 let touchdown = touchdown();
                 let landed = Vector3::new(touchdown.x, touchdown.y, 0.0);
                 foot.position = ground(&landed, (p1 - 1.0) / stance);
-                foot.landed = true;
+                touched_down[i] = true;
             }
         }
+        touched_down
     }
 
     /// The COM target (ground plane, footprint frame) of the compensation at the current phase,
@@ -762,159 +909,147 @@ impl Body {
 
     /// Posture, IK, servo mapping, FK, COM and stability for the current state.
     fn output(&mut self, error: Option<CommandError>) -> TickOutput {
-        let cfg = &self.config;
-        let posture = &cfg.posture;
-        let s = &self.steering;
-        let mut feet = [FootState::REST; 4];
         let mut joints = [[JointCommand::default(); 3]; 4];
-        let mut legs = [LegPoints {
-            coax: Vector3::zeros(),
-            femur: Vector3::zeros(),
-            tibia: Vector3::zeros(),
-            foot: Vector3::zeros(),
-        }; 4];
-        let walking = matches!(self.state, BodyState::Walking | BodyState::Stopping);
-        let servo_driven = matches!(self.state, BodyState::Home | BodyState::Moving);
-
-        // `upright`: no posture rotation, so frames differ by a translation only.
-        let (translation, rotation, upright) = if servo_driven {
-            let deg = match &self.timed_move {
-                Some(m) => m.now_deg(),
-                None => self.home_deg(),
-            };
-            for leg in LegId::ALL {
-                let i = leg.index();
-                for joint in Joint::ALL {
-                    let cmd = cfg.servo(leg, joint).command_degrees(deg[i][joint.index()]);
-                    joints[i][joint.index()] = cmd;
-                    self.angles[i].set(joint, cmd.angle_rad);
-                }
-                legs[i] = leg::forward_kinematics(&cfg.geometry, leg, &self.angles[i]);
-            }
-            // The feet rest on the ground: the lowest one defines it.
-            let lowest = legs.iter().map(|l| l.foot.z).fold(0.0f32, f32::min);
-            (
-                Vector3::new(0.0, 0.0, -lowest),
-                UnitQuaternion::identity(),
-                true,
-            )
-        } else {
-            let height = cfg.stand.height_m + s.height * posture.height_m;
-            let translation = Vector3::new(
-                s.shift_x * posture.shift_m + self.shift.x,
-                s.shift_y * posture.shift_m + self.shift.y,
-                height,
-            );
-            let upright = s.roll == 0.0 && s.pitch == 0.0 && s.yaw == 0.0;
-            let rotation = if upright {
-                UnitQuaternion::identity()
-            } else {
-                UnitQuaternion::from_euler_angles(
-                    s.roll * posture.roll_rad,
-                    s.pitch * posture.pitch_rad,
-                    s.yaw * posture.yaw_rad,
-                )
-            };
-            let offsets = self.gait.offsets();
-            for leg in LegId::ALL {
-                let i = leg.index();
-                let target_fp = self.feet[i].position;
-                let target = if upright {
-                    target_fp - translation
-                } else {
-                    rotation.inverse_transform_vector(&(target_fp - translation))
-                };
-                let solved = leg::solve(&cfg.geometry, leg, &target);
-                let reachable = solved.is_ok();
-                let wanted = match solved {
-                    Ok((a, _)) => a,
-                    Err(_) => self.angles[i],
-                };
-                for joint in Joint::ALL {
-                    let cmd = cfg.servo(leg, joint).command(wanted.get(joint));
-                    joints[i][joint.index()] = cmd;
-                    self.angles[i].set(joint, cmd.angle_rad);
-                }
-                let clamped = joints[i].iter().any(|j| j.clamp.is_clamped());
-                legs[i] = match solved {
-                    // Commanded as solved: the solution's own sines and cosines draw it.
-                    Ok((_, trig)) if !clamped => leg::points_from_trig(&cfg.geometry, leg, &trig),
-                    _ => leg::forward_kinematics(&cfg.geometry, leg, &self.angles[i]),
-                };
-                let phase = if walking {
-                    frac(self.phase + offsets[i])
-                } else {
-                    0.0
-                };
-                feet[i].target_m = target;
-                feet[i].target_in_footprint_m = target_fp;
-                feet[i].phase = phase;
-                feet[i].stance = !walking || phase <= cfg.gait.stance_fraction;
-                feet[i].reachable = reachable;
-            }
-            (translation, rotation, upright)
+        let mut legs = [NO_LEG; 4];
+        let mut feet = [FootState::REST; 4];
+        let servo_deg = match &self.state {
+            State::Home => Some(self.home_deg()),
+            State::Moving { timed_move, .. } => Some(timed_move.now_deg()),
+            _ => None,
         };
-
-        let footprint_from_body = Isometry3::from_parts(Translation3::from(translation), rotation);
-        let to_footprint = |p: &Vector3<f32>| {
-            if upright {
-                p + translation
-            } else {
-                footprint_from_body.transform_point(&(*p).into()).coords
+        let pose = match servo_deg {
+            Some(deg) => self.drive_servos(&deg, &mut joints, &mut legs, &mut feet),
+            None => {
+                let pose = self.posture();
+                self.place_feet(&pose, &mut joints, &mut legs, &mut feet);
+                pose
             }
         };
-        for (foot, leg) in feet.iter_mut().zip(&legs) {
-            foot.position_m = leg.foot;
-            if servo_driven {
-                foot.target_m = leg.foot;
-                foot.target_in_footprint_m = to_footprint(&leg.foot);
-            }
-        }
-        // The feet in stance, counter-clockwise around the body.
-        let mut stance_points = [Vector2::zeros(); 4];
-        let mut n = 0;
-        for leg in [
-            LegId::LeftFront,
-            LegId::LeftRear,
-            LegId::RightRear,
-            LegId::RightFront,
-        ] {
-            if let (true, Some(slot)) = (feet[leg.index()].stance, stance_points.get_mut(n)) {
-                *slot = to_footprint(&legs[leg.index()].foot).xy();
-                n += 1;
-            }
-        }
-        let support = SupportPolygon::from_ccw(&stance_points[..n]);
-        let com_m = center_of_mass(&cfg.mass, &legs);
-        let com_ground_m = to_footprint(&com_m).xy();
-        let stability_margin_m = if n == 0 {
-            -legs
-                .iter()
-                .map(|l| crate::fpu::norm(&(to_footprint(&l.foot).xy() - com_ground_m)))
-                .fold(f32::MAX, f32::min)
-        } else {
-            support.margin(&com_ground_m)
-        };
+        let balance = balance(&self.config, &pose, &legs, &feet);
         let world_from_footprint = self.odometry.world_from_footprint();
         TickOutput {
             tick: self.tick,
-            state: self.state,
+            state: self.state.kind(),
             gait: self.gait,
             phase: self.phase,
             steering: self.steering,
             joints,
             legs,
             feet,
-            com_m,
-            com_ground_m,
-            support,
-            stability_margin_m,
+            com_m: balance.com_m,
+            com_ground_m: balance.com_ground_m,
+            support: balance.support,
+            stability_margin_m: balance.margin_m,
             compensation_m: self.shift,
-            world_from_body: world_from_footprint * footprint_from_body,
+            world_from_body: world_from_footprint * pose.footprint_from_body,
             world_from_footprint,
             ground_speed_mps: 0.0,
             yaw_rate_rps: 0.0,
             error,
+        }
+    }
+
+    /// `Home` and `Moving`: the servos follow `deg`, the feet go where the legs put them, and
+    /// the lowest foot defines the ground.
+    fn drive_servos(
+        &mut self,
+        deg: &[[f32; 3]; 4],
+        joints: &mut [[JointCommand; 3]; 4],
+        legs: &mut [LegPoints; 4],
+        feet: &mut [FootState; 4],
+    ) -> Pose {
+        let cfg = &self.config;
+        for leg in LegId::ALL {
+            let i = leg.index();
+            for joint in Joint::ALL {
+                let cmd = cfg.servo(leg, joint).command_degrees(deg[i][joint.index()]);
+                joints[i][joint.index()] = cmd;
+                self.angles[i].set(joint, cmd.angle_rad);
+            }
+            legs[i] = leg::forward_kinematics(&cfg.geometry, leg, &self.angles[i]);
+        }
+        let lowest = legs.iter().map(|l| l.foot.z).fold(0.0f32, f32::min);
+        let pose = Pose::new(
+            Vector3::new(0.0, 0.0, -lowest),
+            UnitQuaternion::identity(),
+            true,
+        );
+        for (foot, leg) in feet.iter_mut().zip(legs.iter()) {
+            foot.position_m = leg.foot;
+            foot.target_m = leg.foot;
+            foot.target_in_footprint_m = pose.in_footprint(&leg.foot);
+        }
+        pose
+    }
+
+    /// Standing and walking: the body's pose from the posture inputs and the compensation.
+    fn posture(&self) -> Pose {
+        let posture = &self.config.posture;
+        let s = &self.steering;
+        let height = self.config.stand.height_m + s.height * posture.height_m;
+        let translation = Vector3::new(
+            s.shift_x * posture.shift_m + self.shift.x,
+            s.shift_y * posture.shift_m + self.shift.y,
+            height,
+        );
+        let upright = s.roll == 0.0 && s.pitch == 0.0 && s.yaw == 0.0;
+        let rotation = if upright {
+            UnitQuaternion::identity()
+        } else {
+            UnitQuaternion::from_euler_angles(
+                s.roll * posture.roll_rad,
+                s.pitch * posture.pitch_rad,
+                s.yaw * posture.yaw_rad,
+            )
+        };
+        Pose::new(translation, rotation, upright)
+    }
+
+    /// Standing and walking: every foot target through IK and the servo calibration; an
+    /// unreachable target keeps the leg's last angles.
+    fn place_feet(
+        &mut self,
+        pose: &Pose,
+        joints: &mut [[JointCommand; 3]; 4],
+        legs: &mut [LegPoints; 4],
+        feet: &mut [FootState; 4],
+    ) {
+        let cfg = &self.config;
+        let walking = self.state.is_walking();
+        let offsets = self.gait.offsets();
+        for leg in LegId::ALL {
+            let i = leg.index();
+            let target_fp = self.feet[i].position;
+            let target = pose.in_body(&target_fp);
+            let solved = leg::solve(&cfg.geometry, leg, &target);
+            let wanted = match solved {
+                Ok((a, _)) => a,
+                Err(_) => self.angles[i],
+            };
+            for joint in Joint::ALL {
+                let cmd = cfg.servo(leg, joint).command(wanted.get(joint));
+                joints[i][joint.index()] = cmd;
+                self.angles[i].set(joint, cmd.angle_rad);
+            }
+            let clamped = joints[i].iter().any(|j| j.clamp.is_clamped());
+            legs[i] = match solved {
+                // Commanded as solved: the solution's own sines and cosines draw it.
+                Ok((_, trig)) if !clamped => leg::points_from_trig(&cfg.geometry, leg, &trig),
+                _ => leg::forward_kinematics(&cfg.geometry, leg, &self.angles[i]),
+            };
+            let phase = if walking {
+                frac(self.phase + offsets[i])
+            } else {
+                0.0
+            };
+            feet[i] = FootState {
+                position_m: legs[i].foot,
+                target_m: target,
+                target_in_footprint_m: target_fp,
+                phase,
+                stance: !walking || phase <= cfg.gait.stance_fraction,
+                reachable: solved.is_ok(),
+            };
         }
     }
 }
@@ -969,6 +1104,75 @@ fn segment_crossing(
     let t = (q0 - p0).perp(&q) / denom;
     let u = (q0 - p0).perp(&r) / denom;
     ((0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u)).then(|| p0 + r * t)
+}
+
+/// The joint angles of the walking position: every foot at its neutral point, standing height.
+fn standing_angles(
+    config: &RobotConfig,
+    neutral: &[Vector2<f32>; 4],
+) -> Result<[JointAngles; 4], crate::config::ConfigError> {
+    let mut out = [JointAngles::default(); 4];
+    for leg in LegId::ALL {
+        let n = neutral[leg.index()];
+        let foot = Vector3::new(n.x, n.y, -config.stand.height_m);
+        out[leg.index()] = leg::inverse_kinematics(&config.geometry, leg, &foot).map_err(|_| {
+            crate::config::ConfigError::OutOfRange(crate::config::ConfigField::StandHeight)
+        })?;
+    }
+    Ok(out)
+}
+
+/// Servo degrees of `angles` for a timed move: before the offset, within the limits.
+fn walking_deg(config: &RobotConfig, angles: &[JointAngles; 4]) -> [[f32; 3]; 4] {
+    LegId::ALL.map(|leg| {
+        Joint::ALL.map(|joint| {
+            let servo = config.servo(leg, joint);
+            servo
+                .degrees_from_angle(angles[leg.index()].get(joint))
+                .clamp(servo.min_deg, servo.max_deg)
+        })
+    })
+}
+
+/// The support polygon of the feet in stance, the COM, and the static stability margin (with
+/// no foot down: minus the distance to the nearest foot).
+fn balance(
+    config: &RobotConfig,
+    pose: &Pose,
+    legs: &[LegPoints; 4],
+    feet: &[FootState; 4],
+) -> Balance {
+    // The feet in stance, counter-clockwise around the body.
+    let mut stance_points = [Vector2::zeros(); 4];
+    let mut n = 0;
+    for leg in [
+        LegId::LeftFront,
+        LegId::LeftRear,
+        LegId::RightRear,
+        LegId::RightFront,
+    ] {
+        if let (true, Some(slot)) = (feet[leg.index()].stance, stance_points.get_mut(n)) {
+            *slot = pose.in_footprint(&legs[leg.index()].foot).xy();
+            n += 1;
+        }
+    }
+    let support = SupportPolygon::from_ccw(&stance_points[..n]);
+    let com_m = center_of_mass(&config.mass, legs);
+    let com_ground_m = pose.in_footprint(&com_m).xy();
+    let margin_m = if n == 0 {
+        -legs
+            .iter()
+            .map(|l| crate::fpu::norm(&(pose.in_footprint(&l.foot).xy() - com_ground_m)))
+            .fold(f32::MAX, f32::min)
+    } else {
+        support.margin(&com_ground_m)
+    };
+    Balance {
+        support,
+        com_m,
+        com_ground_m,
+        margin_m,
+    }
 }
 
 #[cfg(test)]

@@ -98,9 +98,13 @@ impl Gait {
 
     /// True when every offset is finite and in `[0, 1)`.
     pub fn is_valid(&self) -> bool {
-        self.offsets()
-            .iter()
-            .all(|o| o.is_finite() && (0.0..1.0).contains(o))
+        match self {
+            // The named gaits' tables are valid.
+            Gait::Custom(offsets) => offsets
+                .iter()
+                .all(|o| o.is_finite() && (0.0..1.0).contains(o)),
+            _ => true,
+        }
     }
 
     /// The phase of `leg` at global phase `phase`.
@@ -295,7 +299,8 @@ mod tests {
     fn named_gaits_round_trip_by_name() {
         for g in Gait::NAMED {
             assert_eq!(Gait::from_name(g.name()), Some(g));
-            assert!(g.is_valid());
+            // `is_valid` trusts the named tables: check them as custom offsets.
+            assert!(g.is_valid() && Gait::Custom(g.offsets()).is_valid());
         }
         assert_eq!(Gait::from_name("gallop"), None);
         assert!(!Gait::Custom([0.0, 1.0, 0.0, 0.0]).is_valid());

@@ -118,22 +118,17 @@ impl Steering {
 
     /// Checks every input's range; `max_speed_mps` is the robot's limit.
     pub fn validate(&self, max_speed_mps: f32) -> Result<(), SteeringError> {
-        let mut all = [(0.0, Input::Forward); 12];
-        for (slot, item) in all.iter_mut().zip(self.unit_inputs()) {
-            *slot = item;
+        let unit = self.unit_inputs();
+        let rates = [
+            (self.speed_mps, Input::Speed),
+            (self.ramp, Input::Ramp),
+            (self.slew_per_s, Input::Slew),
+        ];
+        if let Some(&(_, input)) = unit.iter().chain(&rates).find(|(v, _)| !v.is_finite()) {
+            return Err(SteeringError::NotFinite(input));
         }
-        all[9] = (self.speed_mps, Input::Speed);
-        all[10] = (self.ramp, Input::Ramp);
-        all[11] = (self.slew_per_s, Input::Slew);
-        for (value, input) in all {
-            if !value.is_finite() {
-                return Err(SteeringError::NotFinite(input));
-            }
-        }
-        for (value, input) in self.unit_inputs() {
-            if !(-1.0..=1.0).contains(&value) {
-                return Err(SteeringError::OutOfRange(input));
-            }
+        if let Some(&(_, input)) = unit.iter().find(|(v, _)| !(-1.0..=1.0).contains(v)) {
+            return Err(SteeringError::OutOfRange(input));
         }
         if !(0.0..=max_speed_mps).contains(&self.speed_mps) {
             return Err(SteeringError::OutOfRange(Input::Speed));
