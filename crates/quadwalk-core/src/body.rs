@@ -265,8 +265,7 @@ impl TickOutput {
 
     /// The angles commanded to one leg (after the servo limits).
     pub fn angles(&self, leg: LegId) -> JointAngles {
-        let [coax, femur, tibia] = self.joints[leg.index()].map(|j| j.angle_rad);
-        JointAngles { coax, femur, tibia }
+        angles_of(&self.joints[leg.index()])
     }
 }
 
@@ -485,8 +484,9 @@ pub struct Body {
     shift_gain: f32,
     /// Servo degrees of the walking position, the target of the move out of `Home`.
     walking_deg: [[f32; 3]; 4],
-    /// The angles last commanded (after the servo limits), also the fallback of an unreachable leg.
-    angles: [JointAngles; 4],
+    /// The last tick's joint commands (after the servo limits): their angles are the fallback
+    /// of an unreachable leg and where a timed move starts.
+    joints: [[JointCommand; 3]; 4],
     /// The COM compensation's body shift, footprint frame.
     shift: Vector2<f32>,
     /// The shift's way back to none since the body last entered `Standing`: it runs while
@@ -521,7 +521,10 @@ impl Body {
             neutral_radius_m,
             shift_gain: shift_gain(&config.mass),
             walking_deg: walking_deg(&config, &angles),
-            angles,
+            joints: LegId::ALL.map(|leg| {
+                let a = angles[leg.index()];
+                Joint::ALL.map(|joint| config.servo(leg, joint).command(a.get(joint)))
+            }),
             shift: Vector2::zeros(),
             settle: ShiftBlend::DONE,
             com_ground: Vector2::zeros(),
@@ -543,10 +546,8 @@ impl Body {
         for leg in LegId::ALL {
             for joint in Joint::ALL {
                 let servo = body.config.servo(leg, joint);
-                let angle = servo
-                    .command_degrees(home[leg.index()][joint.index()])
-                    .angle_rad;
-                body.angles[leg.index()].set(joint, angle);
+                body.joints[leg.index()][joint.index()] =
+                    servo.command_degrees(home[leg.index()][joint.index()]);
             }
         }
         body.command.mode = Mode::Home;
@@ -713,7 +714,7 @@ impl Body {
     fn begin_move(&mut self, to: [[f32; 3]; 4], then: MoveEnd) {
         let from = LegId::ALL.map(|leg| {
             Joint::ALL.map(|joint| {
-                let angle = self.angles[leg.index()].get(joint);
+                let angle = self.joints[leg.index()][joint.index()].angle_rad;
                 self.config.servo(leg, joint).degrees_from_angle(angle)
             })
         });
@@ -909,7 +910,6 @@ impl Body {
 
     /// Posture, IK, servo mapping, FK, COM and stability for the current state.
     fn output(&mut self, error: Option<CommandError>) -> TickOutput {
-        let mut joints = [[JointCommand::default(); 3]; 4];
         let mut legs = [NO_LEG; 4];
         let mut feet = [FootState::REST; 4];
         let servo_deg = match &self.state {
@@ -918,10 +918,10 @@ impl Body {
             _ => None,
         };
         let pose = match servo_deg {
-            Some(deg) => self.drive_servos(&deg, &mut joints, &mut legs, &mut feet),
+            Some(deg) => self.drive_servos(&deg, &mut legs, &mut feet),
             None => {
                 let pose = self.posture();
-                self.place_feet(&pose, &mut joints, &mut legs, &mut feet);
+                self.place_feet(&pose, &mut legs, &mut feet);
                 pose
             }
         };
@@ -933,7 +933,7 @@ impl Body {
             gait: self.gait,
             phase: self.phase,
             steering: self.steering,
-            joints,
+            joints: self.joints,
             legs,
             feet,
             com_m: balance.com_m,
@@ -954,7 +954,6 @@ impl Body {
     fn drive_servos(
         &mut self,
         deg: &[[f32; 3]; 4],
-        joints: &mut [[JointCommand; 3]; 4],
         legs: &mut [LegPoints; 4],
         feet: &mut [FootState; 4],
     ) -> Pose {
@@ -962,11 +961,10 @@ impl Body {
         for leg in LegId::ALL {
             let i = leg.index();
             for joint in Joint::ALL {
-                let cmd = cfg.servo(leg, joint).command_degrees(deg[i][joint.index()]);
-                joints[i][joint.index()] = cmd;
-                self.angles[i].set(joint, cmd.angle_rad);
+                self.joints[i][joint.index()] =
+                    cfg.servo(leg, joint).command_degrees(deg[i][joint.index()]);
             }
-            legs[i] = leg::forward_kinematics(&cfg.geometry, leg, &self.angles[i]);
+            legs[i] = leg::forward_kinematics(&cfg.geometry, leg, &angles_of(&self.joints[i]));
         }
         let lowest = legs.iter().map(|l| l.foot.z).fold(0.0f32, f32::min);
         let pose = Pose::new(
@@ -1007,13 +1005,7 @@ impl Body {
 
     /// Standing and walking: every foot target through IK and the servo calibration; an
     /// unreachable target keeps the leg's last angles.
-    fn place_feet(
-        &mut self,
-        pose: &Pose,
-        joints: &mut [[JointCommand; 3]; 4],
-        legs: &mut [LegPoints; 4],
-        feet: &mut [FootState; 4],
-    ) {
+    fn place_feet(&mut self, pose: &Pose, legs: &mut [LegPoints; 4], feet: &mut [FootState; 4]) {
         let cfg = &self.config;
         let walking = self.state.is_walking();
         let offsets = self.gait.offsets();
@@ -1024,18 +1016,17 @@ impl Body {
             let solved = leg::solve(&cfg.geometry, leg, &target);
             let wanted = match solved {
                 Ok((a, _)) => a,
-                Err(_) => self.angles[i],
+                Err(_) => angles_of(&self.joints[i]),
             };
             for joint in Joint::ALL {
-                let cmd = cfg.servo(leg, joint).command(wanted.get(joint));
-                joints[i][joint.index()] = cmd;
-                self.angles[i].set(joint, cmd.angle_rad);
+                self.joints[i][joint.index()] = cfg.servo(leg, joint).command(wanted.get(joint));
             }
-            let clamped = joints[i].iter().any(|j| j.clamp.is_clamped());
+            let joints = &self.joints[i];
+            let clamped = joints.iter().any(|j| j.clamp.is_clamped());
             legs[i] = match solved {
                 // Commanded as solved: the solution's own sines and cosines draw it.
                 Ok((_, trig)) if !clamped => leg::points_from_trig(&cfg.geometry, leg, &trig),
-                _ => leg::forward_kinematics(&cfg.geometry, leg, &self.angles[i]),
+                _ => leg::forward_kinematics(&cfg.geometry, leg, &angles_of(joints)),
             };
             let phase = if walking {
                 frac(self.phase + offsets[i])
@@ -1104,6 +1095,12 @@ fn segment_crossing(
     let t = (q0 - p0).perp(&q) / denom;
     let u = (q0 - p0).perp(&r) / denom;
     ((0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u)).then(|| p0 + r * t)
+}
+
+/// The angles that joint commands hold, `[coax, femur, tibia]`.
+fn angles_of(joints: &[JointCommand; 3]) -> JointAngles {
+    let [coax, femur, tibia] = joints.map(|j| j.angle_rad);
+    JointAngles { coax, femur, tibia }
 }
 
 /// The joint angles of the walking position: every foot at its neutral point, standing height.
