@@ -344,6 +344,15 @@ pub enum ResetReason {
 }
 
 impl ResetReason {
+    /// True when the reset answered a failure (the watchdog, a lockup, overheating): the robot
+    /// then stays in its safe state until the host arms it.
+    pub const fn is_failure(self) -> bool {
+        matches!(
+            self,
+            ResetReason::Watchdog | ResetReason::Lockup | ResetReason::Overheat
+        )
+    }
+
     /// The reason's name, as shown to people.
     pub const fn name(self) -> &'static str {
         match self {

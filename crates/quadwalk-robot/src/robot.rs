@@ -255,10 +255,22 @@ impl<B: ServoBus> Robot<B> {
 
     /// The robot with the reason its processor started (the firmware reads the reset
     /// controller; [`ResetReason::Unknown`] by default): [`Event::Boot`] reports it at step 1,
-    /// and every telemetry carries it.
+    /// and every telemetry carries it. After a reset that answered a failure
+    /// ([`ResetReason::is_failure`]: the hardware watchdog, a lockup) the robot does not boot
+    /// by itself: it starts [`Phase::Disarmed`], its first step puts the board to sleep, and
+    /// it waits for [`Action::Arm`].
     pub fn with_reset_reason(mut self, reason: ResetReason) -> Self {
         self.reset = reason;
+        if reason.is_failure() && self.steps == 0 {
+            self.state = State::Disarmed;
+            self.outputs_off_pending = true;
+        }
         self
+    }
+
+    /// The bus back (the robot is gone: a processor reset).
+    pub fn into_bus(self) -> B {
+        self.bus
     }
 
     /// Why the processor started.

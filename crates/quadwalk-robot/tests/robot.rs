@@ -1318,8 +1318,14 @@ fn the_boot_event_and_the_telemetry_carry_the_reset_reason() {
     let mut robot = Robot::new(Recorder::default(), CONFIG, Settings::DEFAULT)
         .unwrap()
         .with_reset_reason(ResetReason::Watchdog);
-    assert_eq!(robot.step(at(10), &mut wire), Some(Event::Attached));
+    // After a watchdog reset: disarmed, the board put to sleep, waiting for Arm.
+    assert_eq!(robot.phase(), Phase::Disarmed);
+    assert_eq!(robot.step(at(10), &mut wire), None);
+    assert_eq!(robot.bus().ops, [Op::Disable]);
+    assert!(!robot.outputs_off_pending());
     robot.step(at(20), &mut wire);
+    assert_eq!(robot.bus().ops.len(), 1);
+    assert_eq!(robot.phase(), Phase::Disarmed);
     assert_eq!(
         wire.reports[0],
         Report::Event {
@@ -1348,6 +1354,14 @@ fn the_boot_event_and_the_telemetry_carry_the_reset_reason() {
         .collect();
     assert_eq!(telemetry.len(), 2);
     assert!(telemetry.iter().all(|t| t.reset == ResetReason::Watchdog));
+    let mut robot = robot;
+    robot.receive(at(25), &frame(1, Request::Action(Action::Arm)), &mut wire);
+    assert_eq!(robot.step(at(30), &mut wire), Some(Event::Attached));
+    // A power-on reset boots at once.
+    let mut robot = Robot::new(Recorder::default(), CONFIG, Settings::DEFAULT)
+        .unwrap()
+        .with_reset_reason(ResetReason::PowerOn);
+    assert_eq!(robot.step(at(10), &mut wire), Some(Event::Attached));
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! The command line of `quadwalk-virtual`. Every failure is one line on stderr: exit code 2 for
 //! bad flags and robot directories, 1 for a failure while running.
 
+use crate::faults::{FaultPlan, FaultWindow};
 use crate::{Error, Options, Transport, VirtualRobot};
 use clap::Parser;
 use quadwalk_robot::Settings;
@@ -28,6 +29,22 @@ pub struct Args {
     /// Control steps per second (20..=1000).
     #[arg(long, value_name = "HZ", default_value_t = Settings::DEFAULT.control_rate_hz)]
     pub rate: u32,
+    /// Inject a servo-bus fault: KIND@START+DURATION, seconds after the start (KIND: nack,
+    /// timeout, stuck, hang); repeatable.
+    #[arg(long = "fault", value_name = "KIND@START+DURATION", value_parser = parse_fault)]
+    pub faults: Vec<FaultWindow>,
+    /// Run the soak instead: SECONDS of simulated time, as fast as possible, with a random
+    /// host, link noise and bus faults; prints the report, exit code 1 when a check failed.
+    #[arg(long, value_name = "SECONDS", conflicts_with_all = ["link", "tcp", "faults"])]
+    pub soak: Option<u64>,
+    /// The soak's random seed.
+    #[arg(long, value_name = "N", default_value_t = 1, requires = "soak")]
+    pub seed: u64,
+}
+
+fn parse_fault(text: &str) -> Result<FaultWindow, String> {
+    text.parse()
+        .map_err(|e: crate::faults::FaultWindowError| e.to_string())
 }
 
 pub use quadwalk_model::cli::Failure;
@@ -78,12 +95,23 @@ pub fn options(args: &Args) -> Result<Options, Failure> {
         robot: robot.config,
         settings,
         transport,
+        faults: FaultPlan::new(args.faults.clone()),
     })
 }
 
 /// Runs the virtual robot until `stop` is set (Ctrl-C, SIGTERM, SIGHUP) or it fails.
 pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), Failure> {
     let options = options(args)?;
+    if let Some(seconds) = args.soak {
+        let report = crate::soak::soak(options.robot, options.settings, seconds, args.seed)
+            .map_err(|e| Failure::Runtime(e.to_string()))?;
+        println!("{report}");
+        return if report.clean() {
+            Ok(())
+        } else {
+            Err(Failure::Runtime("the soak found violations".into()))
+        };
+    }
     let robot = VirtualRobot::spawn(options).map_err(|e| match e {
         Error::Link { .. } => Failure::Usage(format!("--link {e}")),
         Error::Tcp { .. } | Error::NotLoopback(_) => Failure::Usage(format!("--tcp: {e}")),
@@ -156,6 +184,20 @@ mod tests {
     }
 
     #[test]
+    fn faults_and_the_soak_are_flags() {
+        let a = args(&["--fault", "nack@5+1.5", "--fault", "hang@10+0.2"])
+            .unwrap()
+            .unwrap();
+        let o = options(&a).unwrap();
+        assert_eq!(o.faults.windows().len(), 2);
+        assert_eq!(o.faults.windows()[1].kind, crate::faults::FaultKind::Hang);
+        let a = args(&["--soak", "60", "--seed", "9"]).unwrap().unwrap();
+        assert_eq!((a.soak, a.seed), (Some(60), 9));
+        let stop = AtomicBool::new(false);
+        assert!(run(&a, &stop).is_ok(), "a clean minute");
+    }
+
+    #[test]
     fn bad_flags_are_one_line_naming_the_flag_with_exit_code_2() {
         for (list, flag) in [
             (&["--rate", "5"][..], "--rate"),
@@ -165,6 +207,12 @@ mod tests {
             (&["--robot", "/no/such/dir"][..], "--robot"),
             (&["--link", "a", "--tcp", "127.0.0.1:1"][..], "--link"),
             (&["--bogus"][..], "--bogus"),
+            (&["--fault", "nack"][..], "--fault"),
+            (&["--fault", "drop@1+1"][..], "--fault"),
+            (&["--fault", "hang@x+1"][..], "--fault"),
+            (&["--soak", "10", "--tcp", "127.0.0.1:0"][..], "--soak"),
+            (&["--seed", "3"][..], "--soak"),
+            (&["--soak", "ten"][..], "--soak"),
         ] {
             let failure = match args(list) {
                 Err(f) => f,

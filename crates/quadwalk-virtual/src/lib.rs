@@ -30,14 +30,19 @@
 
 pub mod bus;
 pub mod cli;
+pub mod faults;
 mod port;
+pub mod sim;
+pub mod soak;
 
-pub use bus::{BusState, SimBus};
+pub use bus::{BusState, SimBus, SimError};
+pub use faults::{FaultKind, FaultPlan, FaultWindow};
 pub use port::{Endpoint, TX_CAPACITY, TxQueue};
+pub use sim::{Checks, Sim};
 
 use port::{Port, PtyPort, TcpPort};
 use quadwalk_core::{RobotConfig, TickOutput};
-use quadwalk_link::Phase;
+use quadwalk_link::{BusCounters, Phase, ResetReason};
 use quadwalk_robot::{Instant, Robot, RobotError, Settings};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -68,6 +73,8 @@ pub struct Options {
     pub settings: Settings,
     /// The pseudo-terminal or TCP.
     pub transport: Transport,
+    /// Servo-bus faults to inject (times since the start).
+    pub faults: FaultPlan,
 }
 
 impl Default for Options {
@@ -78,6 +85,7 @@ impl Default for Options {
             robot: quadwalk_model::Robot::default_robot().config,
             settings: Settings::DEFAULT,
             transport: Transport::Pty { link: None },
+            faults: FaultPlan::none(),
         }
     }
 }
@@ -142,6 +150,10 @@ pub struct Status {
     pub dropped_frames: u32,
     /// Control steps that ran late.
     pub overruns: u32,
+    /// The servo bus's counters.
+    pub bus_counters: BusCounters,
+    /// Why the (simulated) processor last started.
+    pub reset: ResetReason,
 }
 
 impl Status {
@@ -155,6 +167,8 @@ impl Status {
             rejected_frames: robot.rejected_frames(),
             dropped_frames: robot.dropped_frames(),
             overruns: robot.overruns(),
+            bus_counters: *robot.bus_counters(),
+            reset: robot.reset_reason(),
         }
     }
 }
@@ -171,8 +185,11 @@ impl VirtualRobot {
     /// Opens the port and starts the robot's thread: the robot boots (attach → home → walking
     /// position) and answers the link from now on.
     pub fn spawn(options: Options) -> Result<VirtualRobot, Error> {
-        let robot =
-            Robot::new(SimBus::new(), options.robot, options.settings).map_err(Error::Robot)?;
+        let mut bus = SimBus::with_limits(&options.robot);
+        *bus.plan_mut() = options.faults;
+        let robot = Robot::new(bus, options.robot, options.settings)
+            .map_err(Error::Robot)?
+            .with_reset_reason(ResetReason::PowerOn);
         let (port, endpoint): (Box<dyn Port>, Endpoint) = match options.transport {
             Transport::Pty { link } => {
                 let (port, path) = PtyPort::open()?;
@@ -194,9 +211,10 @@ impl VirtualRobot {
         let thread = {
             let stop = Arc::clone(&stop);
             let status = Arc::clone(&status);
+            let (config, settings) = (options.robot, options.settings);
             std::thread::Builder::new()
                 .name("virtual-robot".into())
-                .spawn(move || run(robot, port, &stop, &status))
+                .spawn(move || run(robot, port, &stop, &status, (config, settings)))
                 .map_err(Error::Thread)?
         };
         Ok(VirtualRobot {
@@ -272,30 +290,51 @@ fn make_link(target: &Path, link: &Path) -> Result<(), Error> {
     std::os::unix::fs::symlink(target, link).map_err(error)
 }
 
-/// The robot's thread: the drift-free control loop.
+/// The robot's thread: the drift-free control loop. The simulated bus's transfers take their
+/// time for real (an injected timeout or hang sleeps), and a step longer than
+/// [`sim::WATCHDOG_TIMEOUT_US`] resets the robot as the firmware's hardware watchdog does:
+/// a new robot on the same board, reset reason `Watchdog`, disarmed, its clock from 0.
 fn run(
     mut robot: Robot<SimBus>,
     mut port: Box<dyn Port>,
     stop: &AtomicBool,
     status: &Mutex<Status>,
+    (config, settings): (RobotConfig, Settings),
 ) -> Result<(), Error> {
     let rate = u64::from(robot.settings().control_rate_hz.max(1));
-    let start = std::time::Instant::now();
+    let power_on = std::time::Instant::now();
+    let mut start = power_on;
     let mut queue = TxQueue::new(TX_CAPACITY);
     let mut received = Vec::new();
     let mut step: u64 = 0;
+    let micros_since =
+        |t: std::time::Instant| u64::try_from(t.elapsed().as_micros()).unwrap_or(u64::MAX);
     while !stop.load(Ordering::Relaxed) {
         step += 1;
         let due = start + Duration::from_nanos(step.saturating_mul(1_000_000_000) / rate);
         if let Some(wait) = due.checked_duration_since(std::time::Instant::now()) {
             std::thread::sleep(wait);
         }
-        let micros = u64::try_from(start.elapsed().as_micros()).unwrap_or(u64::MAX);
+        let micros = micros_since(start);
         let now = Instant::from_micros(micros);
         received.clear();
         port.read_available(&mut received)?;
+        robot.bus_mut().set_now(micros_since(power_on));
         robot.receive(now, &received, &mut queue);
         robot.step(now, &mut queue);
+        let spent = robot.bus_mut().take_spent_us();
+        // The transfers' time (the real-time bus above took none of it).
+        std::thread::sleep(Duration::from_micros(spent.min(sim::WATCHDOG_TIMEOUT_US)));
+        if spent > sim::WATCHDOG_TIMEOUT_US {
+            let mut bus = robot.into_bus();
+            bus.processor_reset();
+            robot = Robot::new(bus, config, settings)
+                .map_err(Error::Robot)?
+                .with_reset_reason(ResetReason::Watchdog);
+            start = std::time::Instant::now();
+            step = 0;
+            queue = TxQueue::new(TX_CAPACITY);
+        }
         port.write_queued(&mut queue)?;
         *status.lock().unwrap_or_else(PoisonError::into_inner) = Status::of(&robot, micros);
     }

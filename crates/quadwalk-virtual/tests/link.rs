@@ -18,6 +18,7 @@ fn spawn(transport: Transport) -> VirtualRobot {
         robot: CONFIG,
         settings: SETTINGS,
         transport,
+        faults: quadwalk_virtual::FaultPlan::none(),
     })
     .unwrap()
 }
@@ -302,4 +303,52 @@ fn a_link_path_that_is_a_file_is_refused_and_left_alone() {
         result,
         Err(quadwalk_virtual::Error::NotLoopback(_))
     ));
+}
+
+#[test]
+fn an_injected_bus_fault_reaches_the_host_in_real_time_and_arm_recovers_once_it_clears() {
+    let robot = VirtualRobot::spawn(Options {
+        robot: CONFIG,
+        settings: SETTINGS,
+        transport: Transport::Pty { link: None },
+        faults: quadwalk_virtual::FaultPlan::new(vec!["nack@2.5+1".parse().unwrap()]),
+    })
+    .unwrap();
+    let mut host = Client::connect(robot.endpoint());
+    host.wait_ready();
+    let report = host.wait_for(PATIENCE, |r| {
+        matches!(
+            r,
+            Report::Event {
+                event: Event::Fault(_),
+                ..
+            }
+        )
+    });
+    let Report::Event {
+        event: Event::Fault(fault),
+        ..
+    } = report
+    else {
+        unreachable!()
+    };
+    assert_eq!(fault.cause, quadwalk_link::BusError::Nack);
+    let status = robot.status();
+    assert!(!status.bus.outputs_enabled);
+    assert!(status.bus_counters.nack >= 9, "{:?}", status.bus_counters);
+    assert_eq!(status.reset, quadwalk_link::ResetReason::PowerOn);
+    // After the window: Arm boots it again.
+    std::thread::sleep(Duration::from_millis(1_200));
+    let seq = host.send(Request::Action(quadwalk_link::Action::Arm));
+    assert!(matches!(host.answer(seq), Report::Ack { .. }));
+    host.wait_for(PATIENCE, |r| {
+        matches!(
+            r,
+            Report::Event {
+                event: Event::Ready,
+                ..
+            }
+        )
+    });
+    assert!(robot.stop().unwrap().bus.outputs_enabled);
 }
