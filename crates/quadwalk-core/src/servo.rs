@@ -211,6 +211,7 @@ impl ServoCalibration {
     }
 
     /// The full command for a joint angle: limits, offset and pulse.
+    #[inline]
     pub fn command(&self, angle_rad: f32) -> JointCommand {
         let (limited, clamp) = self.limit(self.degrees_from_angle(angle_rad));
         // Within the limits the commanded angle is the asked one, exactly.
