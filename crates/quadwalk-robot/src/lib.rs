@@ -109,7 +109,9 @@
 
 mod bus;
 pub mod pca9685;
+pub mod recovery;
 mod robot;
+pub mod rt1062;
 mod time;
 
 pub use bus::{ClassifyError, OSCILLATOR_START_US, ServoBus};

@@ -1354,7 +1354,6 @@ fn the_boot_event_and_the_telemetry_carry_the_reset_reason() {
         .collect();
     assert_eq!(telemetry.len(), 2);
     assert!(telemetry.iter().all(|t| t.reset == ResetReason::Watchdog));
-    let mut robot = robot;
     robot.receive(at(25), &frame(1, Request::Action(Action::Arm)), &mut wire);
     assert_eq!(robot.step(at(30), &mut wire), Some(Event::Attached));
     // A power-on reset boots at once.
