@@ -400,44 +400,20 @@ pub mod fingerprint {
     use crate::body::for_each_f32;
     use quadwalk_core::TickOutput;
 
-    /// The 64-bit FNV-1a hash, fed little-endian words.
-    #[derive(Clone, Copy, Debug)]
-    pub struct Fnv1a(u64);
+    /// The 64-bit FNV-1a hash of the Cortex-M7 comparison (`quadwalk-scenario`), fed
+    /// little-endian words.
+    pub use quadwalk_scenario::Fnv1a64 as Fnv1a;
 
-    impl Default for Fnv1a {
-        fn default() -> Self {
-            Fnv1a(0xcbf2_9ce4_8422_2325)
-        }
-    }
-
-    impl Fnv1a {
-        /// Feeds bytes.
-        pub fn write(&mut self, bytes: &[u8]) {
-            for b in bytes {
-                self.0 ^= u64::from(*b);
-                self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
-            }
-        }
-
-        /// Feeds a `u64`.
-        pub fn write_u64(&mut self, v: u64) {
-            self.write(&v.to_le_bytes());
-        }
-
-        /// Feeds an `f32`'s bits.
-        pub fn write_f32(&mut self, v: f32) {
-            self.write(&v.to_bits().to_le_bytes());
-        }
-
-        /// The hash so far.
-        pub fn finish(&self) -> u64 {
-            self.0
-        }
-
+    /// Feeds a whole tick output into a hash.
+    pub trait WriteOutput {
         /// Feeds everything a tick output holds: tick, state, gait, every joint's channel,
         /// pulse and clamp, the error, and the bits of every `f32` (see
         /// [`crate::body::for_each_f32`]).
-        pub fn write_output(&mut self, out: &TickOutput) {
+        fn write_output(&mut self, out: &TickOutput);
+    }
+
+    impl WriteOutput for Fnv1a {
+        fn write_output(&mut self, out: &TickOutput) {
             self.write_u64(out.tick);
             self.write(out.state.name().as_bytes());
             self.write(out.gait.name().as_bytes());

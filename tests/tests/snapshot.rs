@@ -19,7 +19,7 @@ use quadwalk_core::{
 };
 use quadwalk_tests::body::yaw;
 use quadwalk_tests::data_dir;
-use quadwalk_tests::fingerprint::Fnv1a;
+use quadwalk_tests::fingerprint::{Fnv1a, WriteOutput};
 use std::fmt::Write as _;
 
 const RATE_HZ: u32 = 100;

@@ -1,17 +1,16 @@
-//! The window: winit's `ApplicationHandler`, a wgpu surface, egui for the HUD. Live runs tick the
-//! body at the fixed control rate from keyboard, sliders and gamepad, and log every tick; a
-//! replay plays a log back with pause, seek and speed.
+//! The window: winit's `ApplicationHandler`, a wgpu surface, egui for the HUD, over one
+//! [`Source`] of ticks (the kinematic simulation steered live, a replay, a robot). The window
+//! owns the camera, the trails and plots, the HUD's redraw policy and the keys every mode
+//! shares (Esc, Tab, L); the source owns everything else.
 
+use crate::Error;
 use crate::render::batch::Batches;
 use crate::render::camera::OrbitCamera;
-use crate::render::gpu::{FrameRenderer, Gpu, HUD_REFRESH_HZ, HudDraw, HudFrame, Viewport};
-use crate::ui::hud::{self, HudInfo, HudMode, RobotPanel};
-use crate::ui::input::{Action, Controls, key_from_winit};
-use crate::logio::LogSession;
-use crate::sources::robot::{Calibration, RobotSession};
-use crate::sources::replay::Player;
+use crate::render::gpu::{FrameRenderer, Gpu, HUD_REFRESH_HZ, HudCache, HudFrame};
+use crate::sources::{Source, TickSink};
+use crate::ui::hud::{self, HudInfo};
+use crate::ui::input::{Action, key_from_winit};
 use crate::ui::scene::{self, BodyView, SceneOptions, Trails, color};
-use crate::sources::sim::Sim;
 use crate::ui::telemetry::History;
 use quadwalk_core::TickOutput;
 use std::sync::Arc;
@@ -23,42 +22,24 @@ use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::keyboard::PhysicalKey;
 use winit::window::{Window, WindowId};
 
-/// Where the ticks come from.
-#[allow(clippy::large_enum_variant)] // one per process
-pub enum Source {
-    /// The body, steered live.
-    Live {
-        /// The control loop.
-        sim: Sim,
-        /// Keys, sliders, gamepad.
-        controls: Controls,
-        /// The log.
-        log: LogSession,
-    },
-    /// A robot over the link (`--serial`), steered live.
-    Robot {
-        /// The link and what the robot reported.
-        session: RobotSession,
-        /// Keys, sliders, gamepad.
-        controls: Controls,
-        /// The log of the robot's ticks.
-        log: LogSession,
-        /// The calibration panel's state.
-        calibration: Calibration,
-        /// Where the calibration panel saves (`--robot DIR`'s calibration.toml).
-        save_to: Option<std::path::PathBuf>,
-        /// The robot's URDF (saved calibrations are checked against it).
-        urdf: String,
-    },
-    /// A recorded log.
-    Replay {
-        /// The player.
-        player: Player,
-        /// The log's file name.
-        name: String,
-        /// Its control rate, Hz.
-        rate_hz: u32,
-    },
+/// The window.
+#[derive(Debug, thiserror::Error)]
+pub enum WindowError {
+    /// No display, or the event loop failed.
+    #[error("cannot open a window: {0}")]
+    EventLoop(#[from] winit::error::EventLoopError),
+    /// The window could not be created.
+    #[error("cannot create the window: {0}")]
+    Create(#[from] winit::error::OsError),
+    /// Its surface could not be created.
+    #[error("cannot create the window's surface: {0}")]
+    Surface(#[from] wgpu::CreateSurfaceError),
+    /// The surface supports no colour format.
+    #[error("the window's surface supports no format")]
+    NoFormat,
+    /// The surface failed validation.
+    #[error("the window's surface failed validation")]
+    Validation,
 }
 
 /// Window options.
@@ -84,14 +65,31 @@ struct Gfx {
     egui: egui_winit::State,
 }
 
-struct App {
-    source: Source,
-    options: WindowOptions,
-    gfx: Option<Gfx>,
-    error: Option<String>,
-    camera: OrbitCamera,
+/// What the window keeps of the ticks it was handed: the feet's trails and the plots.
+struct Seen {
     trails: Trails,
     history: History,
+}
+
+impl TickSink for Seen {
+    fn tick(&mut self, time_s: f64, out: &TickOutput) {
+        self.trails.push(&BodyView::from(out));
+        self.history.push(time_s, out);
+    }
+
+    fn reset(&mut self) {
+        self.trails.clear();
+        self.history.clear();
+    }
+}
+
+struct App {
+    source: Box<dyn Source>,
+    options: WindowOptions,
+    gfx: Option<Gfx>,
+    error: Option<Error>,
+    camera: OrbitCamera,
+    seen: Seen,
     batches: Batches,
     last_frame: Option<Instant>,
     started: Instant,
@@ -105,7 +103,9 @@ struct App {
     report: Option<String>,
     hud_visible: bool,
     /// When the HUD was last redrawn, and the 3D viewport it left.
-    hud_drawn: Option<(Instant, Viewport)>,
+    hud_drawn: Option<Instant>,
+    /// The HUD as last rendered.
+    hud_cache: HudCache,
     /// An input event asks for a HUD redraw.
     hud_dirty: bool,
     /// `QUADWALK_HUD_WIDGETS`: where each HUD pass writes its widgets (tests click by name).
@@ -122,7 +122,7 @@ fn write_widgets(
     path: &std::path::Path,
     tree: &egui::accesskit::TreeUpdate,
     pixels_per_point: f32,
-) -> Result<(), String> {
+) -> Result<(), Error> {
     use std::fmt::Write as _;
     let mut text = String::new();
     let ppp = f64::from(pixels_per_point);
@@ -146,12 +146,16 @@ fn write_widgets(
     let tmp = path.with_extension("tmp");
     std::fs::write(&tmp, text)
         .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|e| format!("cannot write the HUD's widgets to {}: {e}", path.display()))
+        .map_err(|source| Error::File {
+            path: path.to_owned(),
+            action: "write the HUD's widgets",
+            source,
+        })
 }
 
 /// Runs the window until Esc, close or Ctrl-C. Returns the benchmark report, if one was asked.
-pub fn run(source: Source, options: WindowOptions) -> Result<Option<String>, String> {
-    let event_loop = EventLoop::new().map_err(|e| format!("cannot open a window: {e}"))?;
+pub fn run(source: Box<dyn Source>, options: WindowOptions) -> Result<Option<String>, Error> {
+    let event_loop = EventLoop::new().map_err(WindowError::from)?;
     event_loop.set_control_flow(ControlFlow::Poll);
     let mut app = App {
         source,
@@ -159,8 +163,10 @@ pub fn run(source: Source, options: WindowOptions) -> Result<Option<String>, Str
         gfx: None,
         error: None,
         camera: OrbitCamera::default(),
-        trails: Trails::new(400),
-        history: History::new(10.0),
+        seen: Seen {
+            trails: Trails::new(400),
+            history: History::new(10.0),
+        },
         batches: Batches::default(),
         last_frame: None,
         started: Instant::now(),
@@ -180,25 +186,20 @@ pub fn run(source: Source, options: WindowOptions) -> Result<Option<String>, Str
         report: None,
         hud_visible: true,
         hud_drawn: None,
+        hud_cache: HudCache::default(),
         hud_dirty: true,
         widgets_to: std::env::var_os(WIDGETS_ENV).map(std::path::PathBuf::from),
     };
     app.hud_visible = !app.options.no_hud;
-    if let Source::Live { log, .. } | Source::Robot { log, .. } = &mut app.source {
-        // Logging is on from the start unless --no-log.
-        if log.autostart() {
-            log.start()?;
-        }
+    // Logging is on from the start unless --no-log.
+    if let Some(log) = app.source.log()
+        && log.autostart()
+    {
+        log.start()?;
     }
-    event_loop
-        .run_app(&mut app)
-        .map_err(|e| format!("window event loop failed: {e}"))?;
-    if let Source::Robot { session, .. } = &mut app.source {
-        // Leave the robot standing rather than walking until its watchdog bites.
-        session.stand();
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    if let Source::Live { log, .. } | Source::Robot { log, .. } = &mut app.source {
+    event_loop.run_app(&mut app).map_err(WindowError::from)?;
+    app.source.close();
+    if let Some(log) = app.source.log() {
         log.stop()?;
     }
     match app.error {
@@ -216,23 +217,13 @@ fn pick_format(caps: &wgpu::SurfaceCapabilities) -> Option<wgpu::TextureFormat> 
 }
 
 impl App {
-    fn init(&mut self, event_loop: &ActiveEventLoop) -> Result<(), String> {
-        let title = match &self.source {
-            Source::Live { .. } => "quadwalk-viewer".to_owned(),
-            Source::Robot { session, .. } => {
-                format!("quadwalk-viewer: robot on {}", session.port())
-            }
-            Source::Replay { name, .. } => format!("quadwalk-viewer: replay {name}"),
-        };
+    fn init(&mut self, event_loop: &ActiveEventLoop) -> Result<(), Error> {
+        let title = self.source.title();
         let [w, h] = self.options.size;
         let attrs = Window::default_attributes()
             .with_title(title)
             .with_inner_size(winit::dpi::PhysicalSize::new(w, h));
-        let window = Arc::new(
-            event_loop
-                .create_window(attrs)
-                .map_err(|e| format!("cannot create the window: {e}"))?,
-        );
+        let window = Arc::new(event_loop.create_window(attrs).map_err(WindowError::from)?);
         let instance = wgpu::Instance::new(
             wgpu::InstanceDescriptor::new_with_display_handle(Box::new(
                 event_loop.owned_display_handle(),
@@ -241,10 +232,10 @@ impl App {
         );
         let surface = instance
             .create_surface(Arc::clone(&window))
-            .map_err(|e| format!("cannot create the window's surface: {e}"))?;
+            .map_err(WindowError::from)?;
         let gpu = Gpu::new(instance, Some(&surface))?;
         let caps = surface.get_capabilities(&gpu.adapter);
-        let format = pick_format(&caps).ok_or("the window's surface supports no format")?;
+        let format = pick_format(&caps).ok_or(WindowError::NoFormat)?;
         let size = window.inner_size();
         let present_mode = if self.options.bench_frames.is_some() {
             wgpu::PresentMode::AutoNoVsync
@@ -293,7 +284,7 @@ impl App {
         Ok(())
     }
 
-    fn fail(&mut self, event_loop: &ActiveEventLoop, e: String) {
+    fn fail(&mut self, event_loop: &ActiveEventLoop, e: Error) {
         self.error.get_or_insert(e);
         event_loop.exit();
     }
@@ -302,32 +293,15 @@ impl App {
         let Some(key) = key_from_winit(code) else {
             return;
         };
-        match &mut self.source {
-            Source::Live { controls, log, .. } | Source::Robot { controls, log, .. } => {
-                match controls.key(key, pressed) {
-                    Some(Action::Quit) => event_loop.exit(),
-                    Some(Action::ToggleHud) => self.hud_visible = !self.hud_visible,
-                    Some(Action::ToggleLog) => {
-                        if let Err(e) = log.toggle() {
-                            self.error = Some(e);
-                            event_loop.exit();
-                        }
-                    }
-                    None => {}
+        match self.source.key(key, pressed) {
+            Some(Action::Quit) => event_loop.exit(),
+            Some(Action::ToggleHud) => self.hud_visible = !self.hud_visible,
+            Some(Action::ToggleLog) => {
+                if let Some(Err(e)) = self.source.log().map(|log| log.toggle()) {
+                    self.fail(event_loop, e);
                 }
             }
-            Source::Replay { player, .. } => {
-                if !pressed {
-                    return;
-                }
-                if key == crate::ui::input::Key::Escape {
-                    event_loop.exit();
-                } else if key == crate::ui::input::Key::Tab {
-                    self.hud_visible = !self.hud_visible;
-                } else {
-                    player.key(key);
-                }
-            }
+            None => {}
         }
     }
 
@@ -337,8 +311,7 @@ impl App {
         let Some(g) = self.gamepad.as_mut() else {
             return;
         };
-        let (Source::Live { controls, .. } | Source::Robot { controls, .. }) = &mut self.source
-        else {
+        let Some(controls) = self.source.controls() else {
             while g.next_event().is_some() {}
             return;
         };
@@ -367,73 +340,14 @@ impl App {
     }
 
     /// Advances the source by `dt` of wall time; returns the tick to show.
-    fn advance(&mut self, dt: f64) -> Result<TickOutput, String> {
+    fn advance(&mut self, dt: f64) -> Result<TickOutput, Error> {
         #[cfg(feature = "gamepad")]
         self.poll_gamepad();
-        match &mut self.source {
-            Source::Live { sim, controls, log } => {
-                controls.update(dt as f32);
-                let command = controls.command();
-                let rate = f64::from(sim.rate_hz());
-                let mut failure = None;
-                let trails = &mut self.trails;
-                let history = &mut self.history;
-                sim.advance(dt, &command, |out| {
-                    let time_ns = out.tick.saturating_mul(1_000_000_000) / rate as u64;
-                    if let Err(e) = log.record(time_ns, &command, out) {
-                        failure.get_or_insert(e);
-                    }
-                    trails.push(&BodyView::from(out));
-                    history.push(out.tick as f64 / rate, out);
-                });
-                match failure {
-                    Some(e) => Err(e),
-                    None => Ok(*sim.last()),
-                }
-            }
-            Source::Robot {
-                session,
-                controls,
-                log,
-                calibration,
-                save_to,
-                urdf,
-            } => {
-                controls.update(dt as f32);
-                let command = controls.command();
-                serve_calibration(session, calibration, save_to.as_deref(), urdf);
-                let mut failure = None;
-                let trails = &mut self.trails;
-                let history = &mut self.history;
-                session.update(Instant::now(), &command, |t, acked| {
-                    let time_ns = t.time_us.saturating_mul(1_000);
-                    if let Err(e) = log.record(time_ns, acked, &t.tick) {
-                        failure.get_or_insert(e);
-                    }
-                    trails.push(&BodyView::from(&t.tick));
-                    history.push(t.time_us as f64 / 1e6, &t.tick);
-                });
-                match failure {
-                    Some(e) => Err(e),
-                    None => Ok(*session.last()),
-                }
-            }
-            Source::Replay { player, .. } => {
-                let step = player.advance(dt);
-                if step.reset {
-                    self.trails.clear();
-                    self.history.clear();
-                }
-                for frame in &player.frames()[step.frames] {
-                    self.trails.push(&BodyView::from(&frame.out));
-                    self.history.push(frame.time_s, &frame.out);
-                }
-                Ok(player.current().out)
-            }
-        }
+        self.source.advance(dt, &mut self.seen)?;
+        Ok(*self.source.current())
     }
 
-    fn redraw(&mut self, event_loop: &ActiveEventLoop) -> Result<(), String> {
+    fn redraw(&mut self, event_loop: &ActiveEventLoop) -> Result<(), Error> {
         let now = Instant::now();
         let dt = self
             .last_frame
@@ -470,63 +384,30 @@ impl App {
                 return Ok(());
             }
             wgpu::CurrentSurfaceTexture::Validation => {
-                return Err("the window's surface failed validation".to_owned());
+                return Err(WindowError::Validation.into());
             }
         };
-        let (time_s, rate_hz, source_name, log_status, toggle_possible) = match &self.source {
-            Source::Live { sim, log, .. } => (
-                sim.time_s(),
-                sim.rate_hz(),
-                "live".to_owned(),
-                log.status().to_owned(),
-                true,
-            ),
-            Source::Robot { session, log, .. } => (
-                session.telemetry().map_or(0.0, |t| t.time_us as f64 / 1e6),
-                session.telemetry().map_or(0, |t| {
-                    u32::try_from(t.step.saturating_mul(1_000_000) / t.time_us.max(1)).unwrap_or(0)
-                }),
-                format!("robot {}", session.port()),
-                log.status().to_owned(),
-                true,
-            ),
-            Source::Replay {
-                player,
-                name,
-                rate_hz,
-            } => (
-                player.time_s(),
-                *rate_hz,
-                format!("replay {name}"),
-                format!(
-                    "{:.1} / {:.1} s x{:.2}{}",
-                    player.time_s(),
-                    player.duration_s(),
-                    player.speed,
-                    if player.paused { " paused" } else { "" }
-                ),
-                false,
-            ),
-        };
+        let status = self.source.status();
+        let loggable = self.source.log().is_some();
         let info = HudInfo {
             out: &out,
-            time_s,
-            rate_hz,
+            time_s: status.time_s,
+            rate_hz: status.rate_hz,
             fps: self.fps,
-            log: &log_status,
-            source: &source_name,
+            log: &status.log,
+            source: &status.name,
             gpu: &self.gpu_name,
-            history: &self.history,
+            history: &self.seen.history,
+            mode: status.mode.as_deref(),
+            loggable,
+            keys: self.source.keys(),
         };
         let full_viewport = [0.0, 0.0, gfx.config.width as f32, gfx.config.height as f32];
         let due = self.hud_dirty
             || self
                 .hud_drawn
-                .is_none_or(|(t, _)| now.duration_since(t).as_secs_f64() >= 1.0 / HUD_REFRESH_HZ);
-        let cached = match self.hud_drawn {
-            Some((_, v)) if self.hud_visible && !due => Some(v),
-            _ => None,
-        };
+                .is_none_or(|t| now.duration_since(t).as_secs_f64() >= 1.0 / HUD_REFRESH_HZ);
+        let cached = self.hud_cache.reusable(self.hud_visible, due);
         let (viewport, mut hud_frame) = if let Some(v) = cached {
             (v, None)
         } else if self.hud_visible {
@@ -535,28 +416,8 @@ impl App {
             let raw = hud::pointer_input(gfx.egui.take_egui_input(&gfx.window));
             self.hud_dirty = false;
             let ctx = gfx.egui.egui_ctx().clone();
-            let mut mode = match &mut self.source {
-                Source::Live { controls, .. } => HudMode::Live(controls),
-                Source::Replay { player, .. } => HudMode::Replay(player),
-                Source::Robot {
-                    session,
-                    controls,
-                    calibration,
-                    save_to,
-                    ..
-                } => HudMode::Robot(
-                    controls,
-                    RobotPanel {
-                        port: session.port().to_string(),
-                        health: session.health.summary(),
-                        phase: session.phase().map(|p| p.name()),
-                        events: session.events().map(str::to_owned).collect(),
-                        calibration,
-                        save_to: save_to.as_ref().map(|p| p.display().to_string()),
-                    },
-                ),
-            };
-            let (result, mut full) = hud::run(&ctx, raw, &info, &mut mode);
+            let source = &mut self.source;
+            let (result, mut full) = hud::run(&ctx, raw, &info, &mut |ui| source.panel(ui));
             let ppp = full.pixels_per_point;
             if let (Some(path), Some(tree)) = (
                 self.widgets_to.as_deref(),
@@ -577,13 +438,13 @@ impl App {
                 pixels_per_point: ppp,
             };
             if result.toggle_log
-                && toggle_possible
-                && let Source::Live { log, .. } | Source::Robot { log, .. } = &mut self.source
+                && let Some(log) = self.source.log()
             {
                 log.toggle()?;
             }
             let viewport = result.scene_rect.map(|v| v * ppp);
-            self.hud_drawn = Some((now, viewport));
+            self.hud_drawn = Some(now);
+            self.hud_cache.rendered(viewport);
             (viewport, Some(hud_frame))
         } else {
             // Hidden: what egui gathered is of no use.
@@ -593,7 +454,7 @@ impl App {
 
         scene::build(
             &BodyView::from(&out),
-            &self.trails,
+            &self.seen.trails,
             &SceneOptions::default(),
             &mut self.batches,
         );
@@ -608,11 +469,7 @@ impl App {
             &self.batches,
             &self.camera,
             viewport,
-            match (hud_frame.as_mut(), cached) {
-                (Some(f), _) => HudDraw::Fresh(f),
-                (None, Some(_)) => HudDraw::Cached,
-                (None, None) => HudDraw::None,
-            },
+            HudCache::draw(hud_frame.as_mut(), cached),
         );
         gfx.window.pre_present_notify();
         gfx.gpu.queue.present(texture);
@@ -635,35 +492,6 @@ impl App {
             }
         }
         Ok(())
-    }
-}
-
-/// Sends the calibration panel's servo moves, and handles its save and done buttons.
-fn serve_calibration(
-    session: &mut RobotSession,
-    calibration: &mut Calibration,
-    save_to: Option<&std::path::Path>,
-    urdf: &str,
-) {
-    if let Some(request) = calibration.move_to_send() {
-        session.send(request);
-    }
-    if std::mem::take(&mut calibration.save_requested) {
-        calibration.status = match save_to {
-            Some(path) => match calibration.save(path, urdf) {
-                Ok(_) => format!("saved {}", path.display()),
-                Err(e) => e,
-            },
-            None => {
-                "start the viewer with --robot DIR to save into DIR/calibration.toml".to_owned()
-            }
-        };
-    }
-    if std::mem::take(&mut calibration.leave_requested) {
-        session.send(quadwalk_link::Request::Action(quadwalk_link::Action::Arm));
-        calibration.moving = false;
-        calibration.reset_sent();
-        calibration.status = "re-arming: the robot boots back to its walking position".to_owned();
     }
 }
 
@@ -697,13 +525,12 @@ impl ApplicationHandler for App {
         let ctx = gfx.egui.egui_ctx();
         // Over the HUD: outside the 3D view it leaves, or over one of egui's popups.
         let outside_scene = self.hud_visible
-            && self
-                .cursor
-                .zip(self.hud_drawn)
-                .is_some_and(|((x, y), (_, [vx, vy, vw, vh]))| {
+            && self.cursor.zip(self.hud_cache.viewport()).is_some_and(
+                |((x, y), [vx, vy, vw, vh])| {
                     let (x, y) = (x as f32, y as f32);
                     x < vx || y < vy || x >= vx + vw || y >= vy + vh
-                });
+                },
+            );
         let over_hud = outside_scene || ctx.is_pointer_over_egui() || ctx.egui_is_using_pointer();
         // Redraw the HUD at once when the event may change it (the scene alone does not);
         // not on key repeats: X repeats a held key many times a second.
@@ -725,9 +552,7 @@ impl ApplicationHandler for App {
                 gfx.surface.configure(&gfx.gpu.device, &gfx.config);
             }
             WindowEvent::Focused(false) => {
-                if let Source::Live { controls, .. } | Source::Robot { controls, .. } =
-                    &mut self.source
-                {
+                if let Some(controls) = self.source.controls() {
                     controls.release_all();
                 }
             }

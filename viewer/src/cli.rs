@@ -89,6 +89,15 @@ fn usage(m: impl Into<String>) -> Failure {
     Failure::Usage(m.into())
 }
 
+/// The program's failure for a viewer error: exit code 2 for what the user gave, 1 otherwise.
+fn failure(e: crate::Error) -> Failure {
+    if e.is_usage() {
+        Failure::Usage(e.to_string())
+    } else {
+        Failure::Runtime(e.to_string())
+    }
+}
+
 /// Parses `argv`; `Ok(None)` when clap printed help or the version.
 pub fn parse(argv: impl IntoIterator<Item = std::ffi::OsString>) -> Result<Option<Args>, Failure> {
     quadwalk_model::cli::parse(argv)
@@ -210,18 +219,19 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 args.no_hud,
                 args.hud_every,
             )
-            .map_err(Failure::Runtime)?;
+            .map_err(failure)?;
             println!("{report}");
             return Ok(());
         }
         let (Some(script_path), Some(mcap)) = (&args.script, &args.mcap) else {
             return Err(usage("--headless needs --script FILE and --mcap OUT"));
         };
-        let script = script::load(script_path, &robot.config).map_err(Failure::Usage)?;
+        let script = script::load(script_path, &robot.config).map_err(failure)?;
         let rate_hz = script_rate(&script, args.rate)?;
         if let Some(port) = &args.serial {
-            crate::sources::robot::check_settings(&script, &robot.config).map_err(Failure::Usage)?;
-            let summary = crate::sources::robot::run_script(
+            crate::sources::robot::script::check_settings(&script, &robot.config)
+                .map_err(|e| failure(e.into()))?;
+            let summary = crate::sources::robot::script::run_script(
                 probed(port)?,
                 &script,
                 &robot.config,
@@ -230,7 +240,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 &log_robot,
                 &STOP,
             )
-            .map_err(Failure::Runtime)?;
+            .map_err(failure)?;
             println!(
                 "ran {} ticks ({:.2} s at {rate_hz} Hz) on the robot at {port} from its step {} in {:.2} s, {} telemetry steps lost; log {}",
                 summary.ticks,
@@ -252,7 +262,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             no_hud: args.no_hud,
             stop: &STOP,
         })
-        .map_err(Failure::Runtime)?;
+        .map_err(failure)?;
         println!(
             "ran {} of {} ticks ({:.2} s at {rate_hz} Hz) in {:.2} s; the body moved {:.3} m; log {}",
             summary.ticks,
@@ -275,15 +285,18 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         stop: &STOP,
         no_hud: args.no_hud,
     };
-    let source = if let Some(path) = &args.replay {
-        let replay = logio::load_replay(path, &robot.config).map_err(Failure::Usage)?;
-        let player = crate::sources::replay::Player::new(replay.frames)
-            .ok_or_else(|| usage(format!("{}: the log has no ticks", path.display())))?;
-        app::Source::Replay {
+    let source: Box<dyn crate::sources::Source> = if let Some(path) = &args.replay {
+        let replay = logio::load_replay(path, &robot.config).map_err(failure)?;
+        let player = crate::sources::replay::Player::new(replay.frames).ok_or_else(|| {
+            failure(crate::Error::EmptyLog {
+                path: path.to_owned(),
+            })
+        })?;
+        Box::new(crate::sources::replay::ReplaySource::new(
             player,
-            name: path.display().to_string(),
-            rate_hz: replay.rate_hz,
-        }
+            path.display().to_string(),
+            replay.rate_hz,
+        ))
     } else {
         let (dir, first) = match &args.log {
             Some(file) => (
@@ -298,28 +311,25 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         if args.no_log {
             log.disable_autostart();
         }
-        let controls = crate::ui::input::Controls::default();
+        // The sources of a window: one line each.
         match &args.serial {
-            Some(port) => app::Source::Robot {
-                session: crate::sources::robot::RobotSession::connect(probed(port)?, &robot.config)
-                    .map_err(Failure::Usage)?,
-                controls,
+            Some(port) => Box::new(crate::sources::robot::RobotSource::new(
+                crate::sources::robot::RobotSession::connect(probed(port)?, &robot.config)
+                    .map_err(failure)?,
                 log,
-                calibration: crate::sources::robot::Calibration::default(),
-                save_to: args
-                    .robot
+                args.robot
                     .as_ref()
                     .map(|dir| dir.join(quadwalk_model::CALIBRATION_FILE)),
-                urdf: robot.urdf.clone(),
-            },
-            None => app::Source::Live {
-                sim: crate::sources::sim::Sim::new(robot.config, args.rate_hz()).map_err(Failure::Usage)?,
-                controls,
+                robot.urdf.clone(),
+                robot.config,
+            )),
+            None => Box::new(crate::sources::sim::SimSource::new(
+                crate::sources::sim::Sim::new(robot.config, args.rate_hz()).map_err(failure)?,
                 log,
-            },
+            )),
         }
     };
-    if let Some(report) = app::run(source, options).map_err(Failure::Runtime)? {
+    if let Some(report) = app::run(source, options).map_err(failure)? {
         println!("{report}");
     }
     Ok(())

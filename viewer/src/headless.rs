@@ -2,11 +2,11 @@
 //! MCAP log, and nothing touches a GPU unless a screenshot is asked for. Also the offscreen
 //! frame-time benchmark (`--headless --bench-frames N`).
 
-use crate::ui::hud::HudInfo;
 use crate::logio::{self, LogRobot};
-use crate::ui::scene::{BodyView, Trails};
 use crate::script::Script;
 use crate::sources::sim::Sim;
+use crate::ui::hud::HudInfo;
+use crate::ui::scene::{BodyView, Trails};
 use crate::ui::still::{self, StillRenderer};
 use crate::ui::telemetry::History;
 use quadwalk_core::{Command, Steering};
@@ -49,10 +49,10 @@ pub struct Summary {
 }
 
 /// Runs a script headless.
-pub fn run(run: &HeadlessRun<'_>) -> Result<Summary, String> {
+pub fn run(run: &HeadlessRun<'_>) -> Result<Summary, crate::Error> {
     let script = run.script;
     let mut sim = Sim::new(script.config, run.rate_hz)?;
-    let mut log = logio::create(run.mcap, run.robot, &script.config)?;
+    let mut log = logio::TickLog::create(run.mcap, run.robot, &script.config)?;
     let planned = script.ticks(run.rate_hz);
     let bar = if std::io::stderr().is_terminal() {
         let bar = indicatif::ProgressBar::new(planned);
@@ -70,7 +70,6 @@ pub fn run(run: &HeadlessRun<'_>) -> Result<Summary, String> {
     let mut history = History::new(10.0);
     let start = sim.last().world_from_body.translation.vector;
     let started = Instant::now();
-    let mut last_command: Option<Command> = None;
     let mut ticks = 0;
     for i in 0..planned {
         if run.stop.load(Ordering::Relaxed) {
@@ -78,14 +77,8 @@ pub fn run(run: &HeadlessRun<'_>) -> Result<Summary, String> {
         }
         let t_s = i as f64 / f64::from(run.rate_hz);
         let command = script.command_at(t_s);
-        let time_ns = sim.tick_time_ns(i + 1);
-        if last_command != Some(command) {
-            log.record_command(time_ns, &command)
-                .map_err(|e| e.to_string())?;
-            last_command = Some(command);
-        }
         let out = *sim.step(&command);
-        log.record_tick(time_ns, &out).map_err(|e| e.to_string())?;
+        log.record(sim.tick_time_ns(out.tick), &command, &out)?;
         if wants_picture {
             trails.push(&BodyView::from(&out));
             history.push(sim.time_s(), &out);
@@ -96,7 +89,7 @@ pub fn run(run: &HeadlessRun<'_>) -> Result<Summary, String> {
         }
     }
     bar.finish_and_clear();
-    log.finish().map_err(|e| e.to_string())?;
+    log.finish()?;
     let out = *sim.last();
     if let Some((path, size)) = &run.screenshot {
         let log_line = format!("wrote {}", run.mcap.display());
@@ -110,6 +103,9 @@ pub fn run(run: &HeadlessRun<'_>) -> Result<Summary, String> {
             source: &source,
             gpu: "offscreen",
             history: &history,
+            mode: None,
+            loggable: false,
+            keys: crate::ui::input::KEY_HELP,
         };
         let hud = if run.no_hud { None } else { Some(&info) };
         still::screenshot(path, *size, &out, &trails, hud)?;
@@ -146,7 +142,7 @@ pub fn bench(
     size: [u32; 2],
     no_hud: bool,
     hud_every: u32,
-) -> Result<String, String> {
+) -> Result<String, crate::Error> {
     let mut sim = Sim::new(config, rate_hz)?;
     let mut r = StillRenderer::new(size[0], size[1])?;
     let walk = Command {
@@ -179,6 +175,9 @@ pub fn bench(
             source: "bench",
             gpu: "offscreen",
             history: &history,
+            mode: None,
+            loggable: false,
+            keys: crate::ui::input::KEY_HELP,
         };
         let camera = still::camera_for(&out);
         let refresh = frame % hud_every.max(1) == 0;

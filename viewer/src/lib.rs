@@ -29,9 +29,12 @@
 
 pub mod app;
 pub mod cli;
+mod error;
 pub mod headless;
 pub mod logio;
 pub mod render;
 pub mod script;
 pub mod sources;
 pub mod ui;
+
+pub use error::{Error, RobotError};

@@ -8,6 +8,7 @@
 //! `world_from_footprint` is the identity and the support polygon is the hull of the stance
 //! feet's ground points in the world.
 
+use crate::Error;
 use nalgebra::Translation3;
 use quadwalk_core::{
     BodyState, Clamp, Command, FootState, Gait, Isometry3, Joint, JointAngles, JointCommand, LegId,
@@ -56,25 +57,69 @@ pub fn timestamped_path(dir: &Path) -> PathBuf {
     path
 }
 
-/// Creates a recorder at `path` (and its folder).
-pub fn create(path: &Path, robot: &LogRobot, config: &RobotConfig) -> Result<Recorder, String> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| format!("{}: cannot create the log folder: {e}", dir.display()))?;
+/// A log of ticks, as every run writes it: each tick, and before it the command it ran on
+/// whenever that changed (`/command` holds each change once, at the tick it took effect).
+pub struct TickLog {
+    recorder: Recorder,
+    last_command: Option<Command>,
+}
+
+impl TickLog {
+    /// Creates the log at `path` (and its folder).
+    pub fn create(path: &Path, robot: &LogRobot, config: &RobotConfig) -> Result<TickLog, Error> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|source| Error::File {
+                path: dir.to_owned(),
+                action: "create the log folder",
+                source,
+            })?;
+        }
+        let recorder = Recorder::create(path, &robot.info(), config)?;
+        Ok(TickLog {
+            recorder,
+            last_command: None,
+        })
     }
-    Recorder::create(path, &robot.info(), config).map_err(|e| e.to_string())
+
+    /// Records `out`, the tick that ran on `command`, at `time_ns`.
+    pub fn record(
+        &mut self,
+        time_ns: u64,
+        command: &Command,
+        out: &TickOutput,
+    ) -> Result<(), Error> {
+        if self.last_command != Some(*command) {
+            self.recorder.record_command(time_ns, command)?;
+            self.last_command = Some(*command);
+        }
+        Ok(self.recorder.record_tick(time_ns, out)?)
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        self.recorder.path()
+    }
+
+    /// Ticks recorded so far.
+    pub fn ticks_recorded(&self) -> u64 {
+        self.recorder.ticks_recorded()
+    }
+
+    /// Writes the summary and closes the file.
+    pub fn finish(mut self) -> Result<(), Error> {
+        Ok(self.recorder.finish()?)
+    }
 }
 
 /// A window's log: on or off (the L key), always finished on stop and on drop.
 pub struct LogSession {
-    recorder: Option<Recorder>,
+    log: Option<TickLog>,
     robot: LogRobot,
     config: RobotConfig,
     /// Folder of new logs (the folder of `--log FILE`, or `logs/`).
     dir: PathBuf,
     /// The first log's path (`--log FILE`), used once.
     first: Option<PathBuf>,
-    last_command: Option<Command>,
     /// The time of the last tick recorded in the current file.
     last_time_ns: Option<u64>,
     status: String,
@@ -85,12 +130,11 @@ impl LogSession {
     /// A session writing to `first` (or a timestamped file in `dir`) when started.
     pub fn new(robot: LogRobot, config: RobotConfig, dir: PathBuf, first: Option<PathBuf>) -> Self {
         LogSession {
-            recorder: None,
+            log: None,
             robot,
             config,
             dir,
             first,
-            last_command: None,
             last_time_ns: None,
             status: "off".to_owned(),
             autostart: true,
@@ -110,7 +154,7 @@ impl LogSession {
 
     /// True while recording.
     pub fn is_on(&self) -> bool {
-        self.recorder.is_some()
+        self.log.is_some()
     }
 
     /// The HUD's status line.
@@ -120,37 +164,35 @@ impl LogSession {
 
     /// The file being written, if any.
     pub fn path(&self) -> Option<&Path> {
-        self.recorder.as_ref().map(Recorder::path)
+        self.log.as_ref().map(TickLog::path)
     }
 
     /// Starts a new log file.
-    pub fn start(&mut self) -> Result<(), String> {
+    pub fn start(&mut self) -> Result<(), Error> {
         self.stop()?;
         let path = self
             .first
             .take()
             .unwrap_or_else(|| timestamped_path(&self.dir));
-        let rec = create(&path, &self.robot, &self.config)?;
+        self.log = Some(TickLog::create(&path, &self.robot, &self.config)?);
         self.status = format!("recording {}", path.display());
-        self.recorder = Some(rec);
-        self.last_command = None;
         self.last_time_ns = None;
         Ok(())
     }
 
     /// Finishes the current log, if any.
-    pub fn stop(&mut self) -> Result<(), String> {
-        if let Some(mut rec) = self.recorder.take() {
-            let ticks = rec.ticks_recorded();
-            let path = rec.path().display().to_string();
-            rec.finish().map_err(|e| e.to_string())?;
+    pub fn stop(&mut self) -> Result<(), Error> {
+        if let Some(log) = self.log.take() {
+            let ticks = log.ticks_recorded();
+            let path = log.path().display().to_string();
+            log.finish()?;
             self.status = format!("off (wrote {ticks} ticks to {path})");
         }
         Ok(())
     }
 
     /// Starts or stops.
-    pub fn toggle(&mut self) -> Result<(), String> {
+    pub fn toggle(&mut self) -> Result<(), Error> {
         if self.is_on() {
             self.stop()
         } else {
@@ -170,8 +212,8 @@ impl LogSession {
         time_ns: u64,
         command: &Command,
         out: &TickOutput,
-    ) -> Result<(), String> {
-        if self.recorder.is_none() {
+    ) -> Result<(), Error> {
+        if self.log.is_none() {
             return Ok(());
         }
         if self.last_time_ns.is_some_and(|last| time_ns <= last) {
@@ -185,15 +227,10 @@ impl LogSession {
             }
         }
         self.last_time_ns = Some(time_ns);
-        let Some(rec) = self.recorder.as_mut() else {
-            return Ok(());
-        };
-        if self.last_command != Some(*command) {
-            rec.record_command(time_ns, command)
-                .map_err(|e| e.to_string())?;
-            self.last_command = Some(*command);
+        match self.log.as_mut() {
+            Some(log) => log.record(time_ns, command, out),
+            None => Ok(()),
         }
-        rec.record_tick(time_ns, out).map_err(|e| e.to_string())
     }
 }
 
@@ -234,20 +271,22 @@ fn body_state(name: &str) -> BodyState {
 }
 
 /// Rebuilds one tick from its record (see the module docs), with `command` the last command
-/// received by then.
+/// received by then; `None` when the record does not hold twelve joints.
+///
+/// A replayed tick's footprint frame is the world frame: the log holds the body's world pose
+/// but not the footprint's, so `world_from_footprint` is the identity and every footprint
+/// quantity — the support polygon, the feet's `target_in_footprint_m`, the COM's ground
+/// projection — is given in world coordinates, where the scene draws it as it drew the live
+/// tick.
 pub fn tick_from_record(
     config: &RobotConfig,
     record: &TickRecord,
     command: &Command,
-) -> Result<TickOutput, String> {
+) -> Option<TickOutput> {
     let jc = &record.joint_commands;
     let bs = &record.body_state;
     if jc.joints.len() != 12 {
-        return Err(format!(
-            "tick {}: {} joints, expected 12",
-            jc.tick,
-            jc.joints.len()
-        ));
+        return None;
     }
     let mut joints = [[JointCommand::default(); 3]; 4];
     let mut legs =
@@ -291,15 +330,18 @@ pub fn tick_from_record(
             foot.stance = m.stance;
             foot.reachable = m.reachable;
         }
-        let world = world_from_body.transform_point(&legs[i].foot.into()).coords;
-        foot.target_in_footprint_m = world;
+        // The replay's footprint frame is the world frame (see above).
+        foot.target_in_footprint_m = world_from_body
+            .transform_point(&foot.target_m.into())
+            .coords;
         if foot.stance {
+            let world = world_from_body.transform_point(&legs[i].foot.into()).coords;
             ground.push(world.xy());
         }
     }
     let com_m = Vector3::from(bs.com);
     let com_world = world_from_body.transform_point(&com_m.into()).coords;
-    Ok(TickOutput {
+    Some(TickOutput {
         tick: jc.tick,
         state: body_state(&bs.state),
         gait: Gait::from_name(&bs.gait).unwrap_or(command.gait),
@@ -323,8 +365,8 @@ pub fn tick_from_record(
 
 /// Reads a log for replay. `fallback` is the configuration used for forward kinematics when
 /// the robot files in the log do not parse.
-pub fn load_replay(path: &Path, fallback: &RobotConfig) -> Result<Replay, String> {
-    let reader = LogReader::recover(path).map_err(|e| e.to_string())?;
+pub fn load_replay(path: &Path, fallback: &RobotConfig) -> Result<Replay, Error> {
+    let reader = LogReader::recover(path)?;
     let meta = reader.robot();
     let (config, robot_name) = match quadwalk_model::Robot::from_strs(
         &meta.urdf,
@@ -337,27 +379,32 @@ pub fn load_replay(path: &Path, fallback: &RobotConfig) -> Result<Replay, String
     };
     let mut commands: Vec<(u64, Command)> = Vec::new();
     for c in reader.commands() {
-        let c = c.map_err(|e| e.to_string())?;
+        let c = c?;
         commands.push((c.time_ns, Command::from(&c.message)));
     }
     let mut frames = Vec::new();
     let mut next_command = 0;
     let mut command = Command::STAND;
     for record in reader.ticks() {
-        let record = record.map_err(|e| e.to_string())?;
+        let record = record?;
         while next_command < commands.len() && commands[next_command].0 <= record.time_ns {
             command = commands[next_command].1;
             next_command += 1;
         }
-        let out = tick_from_record(&config, &record, &command)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let out = tick_from_record(&config, &record, &command).ok_or_else(|| Error::Replay {
+            path: path.to_owned(),
+            tick: record.joint_commands.tick,
+            reason: "it does not hold twelve joints",
+        })?;
         frames.push(ReplayFrame {
             time_s: record.time_ns as f64 / 1e9,
             out,
         });
     }
     if frames.is_empty() {
-        return Err(format!("{}: the log has no ticks", path.display()));
+        return Err(Error::EmptyLog {
+            path: path.to_owned(),
+        });
     }
     let rate_hz = match (frames.first(), frames.last()) {
         (Some(a), Some(b)) if frames.len() > 1 && b.time_s > a.time_s => {

@@ -576,11 +576,12 @@ pub fn parse(text: &str, file: &str, base: &RobotConfig) -> Result<Script, Scrip
 }
 
 /// Reads and parses a script file; I/O errors name the file too (line 1 unless... there is none).
-pub fn load(path: &std::path::Path, base: &RobotConfig) -> Result<Script, String> {
-    let name = path.display().to_string();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| format!("{name}: cannot read script: {e}"))?;
-    parse(&text, &name, base).map_err(|e| e.to_string())
+pub fn load(path: &std::path::Path, base: &RobotConfig) -> Result<Script, crate::Error> {
+    let text = std::fs::read_to_string(path).map_err(|source| crate::Error::ScriptFile {
+        path: path.to_owned(),
+        source,
+    })?;
+    Ok(parse(&text, &path.display().to_string(), base)?)
 }
 
 #[cfg(test)]

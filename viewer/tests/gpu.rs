@@ -137,6 +137,9 @@ fn the_hud_renders_offscreen_and_leaves_the_robot_visible() {
         source: "test",
         gpu: "offscreen",
         history: &history,
+        mode: Some("walk"),
+        loggable: true,
+        keys: quadwalk_viewer::ui::input::KEY_HELP,
     };
     let mut r = StillRenderer::new(1280, 720).unwrap();
     let camera = still::camera_for(&out);

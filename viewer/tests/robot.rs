@@ -9,8 +9,8 @@
 
 use quadwalk_link::{Phase, Report, Request};
 use quadwalk_log::LogReader;
-use quadwalk_viewer::sources::link::{LinkEvent, Port, RobotLink};
 use quadwalk_viewer::logio::{LogRobot, LogSession};
+use quadwalk_viewer::sources::link::{LinkEvent, Port, RobotLink};
 use quadwalk_viewer::sources::robot::RobotSession;
 use quadwalk_virtual::{Options, Transport, VirtualRobot};
 use std::path::{Path, PathBuf};
@@ -195,7 +195,7 @@ fn the_link_reconnects_when_the_robot_comes_back() {
 #[test]
 fn calibration_moves_one_servo_on_the_robot_and_saves_what_was_found() {
     use quadwalk_core::{Joint, LegId};
-    use quadwalk_viewer::sources::robot::{Calibration, Field};
+    use quadwalk_viewer::sources::robot::calibration::{Calibration, Field};
     let robot = VirtualRobot::spawn(Options::default()).unwrap();
     let mut link = RobotLink::connect(Port::parse(&robot.endpoint().port_name()));
     wait_for(&mut link, "ready telemetry", ready_telemetry);

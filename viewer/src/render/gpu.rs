@@ -29,23 +29,20 @@ impl Gpu {
     pub fn new(
         instance: wgpu::Instance,
         surface: Option<&wgpu::Surface<'_>>,
-    ) -> Result<Gpu, String> {
+    ) -> Result<Gpu, GpuError> {
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::from_env().unwrap_or_default(),
             force_fallback_adapter: false,
             compatible_surface: surface,
             apply_limit_buckets: false,
-        }))
-        .map_err(|e| {
-            format!("no GPU adapter (install mesa-vulkan-drivers for software Vulkan): {e}")
-        })?;
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("quadwalk-viewer"),
-            required_limits:
-                wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
-            ..Default::default()
-        }))
-        .map_err(|e| format!("cannot open the GPU device: {e}"))?;
+        }))?;
+        let (device, queue) =
+            pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+                label: Some("quadwalk-viewer"),
+                required_limits:
+                    wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
+                ..Default::default()
+            }))?;
         Ok(Gpu {
             instance,
             adapter,
@@ -55,7 +52,7 @@ impl Gpu {
     }
 
     /// A headless device (no window, no surface).
-    pub fn headless() -> Result<Gpu, String> {
+    pub fn headless() -> Result<Gpu, GpuError> {
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle().with_env());
         Gpu::new(instance, None)
@@ -66,6 +63,30 @@ impl Gpu {
         let info = self.adapter.get_info();
         format!("{} ({:?})", info.name, info.backend)
     }
+}
+
+/// The GPU.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    /// No adapter: no driver.
+    #[error("no GPU adapter (install mesa-vulkan-drivers for software Vulkan): {0}")]
+    Adapter(#[from] wgpu::RequestAdapterError),
+    /// The adapter would not open a device.
+    #[error("cannot open the GPU device: {0}")]
+    Device(#[from] wgpu::RequestDeviceError),
+    /// An offscreen target of no pixels, or larger than the device allows.
+    #[error("image size {width}x{height} is outside 1..={max} pixels per side")]
+    Size {
+        /// Width asked for, pixels.
+        width: u32,
+        /// Height asked for, pixels.
+        height: u32,
+        /// The device's limit, pixels.
+        max: u32,
+    },
+    /// Reading a frame back failed.
+    #[error("GPU readback failed: {0}")]
+    Readback(String),
 }
 
 /// The HUD, tessellated, ready to draw.
@@ -86,6 +107,43 @@ pub enum HudDraw<'a> {
     Fresh(&'a mut HudFrame),
     /// Composite the HUD layer as last rendered (no egui work at all).
     Cached,
+}
+
+/// The HUD compositing policy of the window and of offscreen frames alike: the HUD is laid
+/// out and rendered afresh only when a frame asks (its refresh is due, or input changed it);
+/// in between, frames composite the layer as last rendered, and the 3D view keeps the
+/// rectangle that HUD left it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct HudCache {
+    viewport: Option<Viewport>,
+}
+
+impl HudCache {
+    /// The 3D viewport the HUD as last rendered left, when this frame may reuse that HUD: it
+    /// is shown, no refresh is asked, and one was rendered.
+    pub fn reusable(&self, shown: bool, refresh: bool) -> Option<Viewport> {
+        self.viewport.filter(|_| shown && !refresh)
+    }
+
+    /// The 3D viewport the HUD as last rendered left, if one was.
+    pub fn viewport(&self) -> Option<Viewport> {
+        self.viewport
+    }
+
+    /// A fresh HUD was rendered, leaving `viewport` to the 3D view.
+    pub fn rendered(&mut self, viewport: Viewport) {
+        self.viewport = Some(viewport);
+    }
+
+    /// What a frame draws of the HUD: the `fresh` one, else the cached layer when the frame
+    /// `reused` it, else none.
+    pub fn draw(fresh: Option<&mut HudFrame>, reused: Option<Viewport>) -> HudDraw<'_> {
+        match (fresh, reused) {
+            (Some(f), _) => HudDraw::Fresh(f),
+            (None, Some(_)) => HudDraw::Cached,
+            (None, None) => HudDraw::None,
+        }
+    }
 }
 
 const COMPOSITE_SHADER: &str = r#"
@@ -425,12 +483,10 @@ pub struct Offscreen {
 
 impl Offscreen {
     /// A `width` × `height` target of [`OFFSCREEN_FORMAT`].
-    pub fn new(gpu: &Gpu, width: u32, height: u32) -> Result<Offscreen, String> {
+    pub fn new(gpu: &Gpu, width: u32, height: u32) -> Result<Offscreen, GpuError> {
         let max = gpu.device.limits().max_texture_dimension_2d;
         if width == 0 || height == 0 || width > max || height > max {
-            return Err(format!(
-                "image size {width}x{height} is outside 1..={max} pixels per side"
-            ));
+            return Err(GpuError::Size { width, height, max });
         }
         let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("offscreen"),
@@ -475,7 +531,7 @@ impl Offscreen {
     }
 
     /// Copies the target back to the CPU (waits for the GPU).
-    pub fn read(&self, gpu: &Gpu) -> Result<image::RgbaImage, String> {
+    pub fn read(&self, gpu: &Gpu) -> Result<image::RgbaImage, GpuError> {
         let [w, h] = self.size;
         let mut encoder = gpu
             .device
@@ -506,21 +562,22 @@ impl Offscreen {
         });
         gpu.device
             .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| format!("GPU readback failed: {e}"))?;
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
         rx.recv()
-            .map_err(|_| "GPU readback was dropped".to_owned())?
-            .map_err(|e| format!("GPU readback failed: {e}"))?;
+            .map_err(|_| GpuError::Readback("the readback was dropped".to_owned()))?
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
         let mut pixels = Vec::with_capacity((w * h * 4) as usize);
         {
             let data = slice
                 .get_mapped_range()
-                .map_err(|e| format!("GPU readback failed: {e}"))?;
+                .map_err(|e| GpuError::Readback(e.to_string()))?;
             for row in data.chunks(self.padded_row as usize).take(h as usize) {
                 pixels.extend_from_slice(&row[..(w * 4) as usize]);
             }
         }
         self.readback.unmap();
-        image::RgbaImage::from_raw(w, h, pixels).ok_or_else(|| "readback size mismatch".to_owned())
+        image::RgbaImage::from_raw(w, h, pixels)
+            .ok_or_else(|| GpuError::Readback("its size does not match the image".to_owned()))
     }
 }
 

@@ -3,10 +3,14 @@
 //!
 //! The clock is the log's own time, the time the run showed beside each tick (a host run's tick
 //! `k` at `k / rate`, a robot's at its clock): a replay at time `t` shows the tick the window, a
-//! headless run or the robot showed at `t`, not the one after it.
+//! headless run or the robot showed at `t`, not the one after it. [`ReplaySource`] is the
+//! window's replay mode on it.
 
-use crate::ui::input::Key;
 use crate::logio::ReplayFrame;
+use crate::sources::{Source, Status, TickSink};
+use crate::ui::input::{Action, Key};
+use egui::RichText;
+use quadwalk_core::TickOutput;
 use std::ops::Range;
 
 /// Slowest and fastest playback.
@@ -132,6 +136,127 @@ impl Player {
         }
         true
     }
+}
+
+/// The keys of a replay.
+pub const KEY_HELP: &[(&str, &str)] = &[
+    ("Space", "pause / play"),
+    ("Left / Right", "seek -1 s / +1 s"),
+    ("Up / Down", "speed x2 / x0.5"),
+    ("H", "restart"),
+    ("Esc", "quit"),
+    ("Tab", "hide / show the HUD"),
+    ("mouse", "drag: orbit, right drag: pan, wheel: zoom"),
+];
+
+/// The window's replay mode: a log played back.
+pub struct ReplaySource {
+    player: Player,
+    name: String,
+    rate_hz: u32,
+}
+
+impl ReplaySource {
+    /// Plays `player`, the log `name` recorded at `rate_hz`.
+    pub fn new(player: Player, name: String, rate_hz: u32) -> ReplaySource {
+        ReplaySource {
+            player,
+            name,
+            rate_hz,
+        }
+    }
+}
+
+impl Source for ReplaySource {
+    fn title(&self) -> String {
+        format!("quadwalk-viewer: replay {}", self.name)
+    }
+
+    fn advance(&mut self, dt_s: f64, sink: &mut dyn TickSink) -> Result<(), crate::Error> {
+        let step = self.player.advance(dt_s);
+        if step.reset {
+            sink.reset();
+        }
+        for frame in &self.player.frames()[step.frames] {
+            sink.tick(frame.time_s, &frame.out);
+        }
+        Ok(())
+    }
+
+    fn current(&self) -> &TickOutput {
+        &self.player.current().out
+    }
+
+    fn status(&self) -> Status {
+        let p = &self.player;
+        Status {
+            name: format!("replay {}", self.name),
+            time_s: p.time_s(),
+            rate_hz: self.rate_hz,
+            log: format!(
+                "{:.1} / {:.1} s x{:.2}{}",
+                p.time_s(),
+                p.duration_s(),
+                p.speed,
+                if p.paused { " paused" } else { "" }
+            ),
+            mode: None,
+        }
+    }
+
+    fn panel(&mut self, ui: &mut egui::Ui) {
+        controls(ui, &mut self.player);
+    }
+
+    fn keys(&self) -> &'static [(&'static str, &'static str)] {
+        KEY_HELP
+    }
+
+    fn key(&mut self, key: Key, pressed: bool) -> Option<Action> {
+        match key {
+            _ if !pressed => None,
+            Key::Escape => Some(Action::Quit),
+            Key::Tab => Some(Action::ToggleHud),
+            _ => {
+                self.player.key(key);
+                None
+            }
+        }
+    }
+}
+
+/// The player's pause, seek and speed controls.
+fn controls(ui: &mut egui::Ui, player: &mut Player) {
+    ui.label(RichText::new("replay").strong());
+    ui.horizontal(|ui| {
+        if ui
+            .button(if player.paused { "play" } else { "pause" })
+            .clicked()
+        {
+            player.paused = !player.paused;
+        }
+        if ui.button("restart").clicked() {
+            player.seek(0.0);
+        }
+    });
+    let mut t = player.time_s();
+    let end = player.duration_s();
+    if ui
+        .add(
+            egui::Slider::new(&mut t, 0.0..=end)
+                .text("time s")
+                .fixed_decimals(2),
+        )
+        .changed()
+    {
+        player.seek(t);
+    }
+    ui.add(
+        egui::Slider::new(&mut player.speed, 0.05..=8.0)
+            .logarithmic(true)
+            .text("speed x")
+            .fixed_decimals(2),
+    );
 }
 
 #[cfg(test)]

@@ -1,11 +1,27 @@
 //! The fixed-rate control loop: simulated time advances in steps of exactly `1 / rate` seconds,
 //! however fast or slow frames come (an accumulator of elapsed time steps [`Body::tick`]).
+//! [`SimSource`] is the window's live mode on it: the body steered by keys, sliders and gamepad,
+//! every tick logged.
 
+use crate::logio::LogSession;
+use crate::sources::{Source, Status, Steered, TickSink};
+use crate::ui::hud;
 use quadwalk_core::{Body, Command, RobotConfig, TickOutput};
 
 /// The most simulated time one [`Sim::advance`] catches up; beyond it time is dropped (a stalled
 /// window must not make the robot sprint afterwards).
 pub const MAX_CATCH_UP_S: f64 = 0.25;
+
+/// The simulated time of tick `tick` at `rate_hz`, nanoseconds: tick `k` at `k / rate` (the
+/// log's clock of every host run).
+pub fn tick_time_ns(tick: u64, rate_hz: u32) -> u64 {
+    tick.saturating_mul(1_000_000_000) / u64::from(rate_hz.max(1))
+}
+
+/// The simulated time of tick `tick` at `rate_hz`, seconds.
+pub fn tick_time_s(tick: u64, rate_hz: u32) -> f64 {
+    tick as f64 / f64::from(rate_hz.max(1))
+}
 
 /// The body and its clock.
 #[derive(Clone, Debug)]
@@ -19,15 +35,12 @@ pub struct Sim {
 
 impl Sim {
     /// A standing body ticking at `rate_hz`.
-    pub fn new(config: RobotConfig, rate_hz: u32) -> Result<Sim, String> {
-        let min = crate::script::min_rate_hz();
-        if !(min..=crate::script::MAX_RATE_HZ).contains(&rate_hz) {
-            return Err(format!(
-                "rate must be in [{min}, {}] Hz, not {rate_hz}",
-                crate::script::MAX_RATE_HZ
-            ));
+    pub fn new(config: RobotConfig, rate_hz: u32) -> Result<Sim, crate::Error> {
+        let (min, max) = (crate::script::min_rate_hz(), crate::script::MAX_RATE_HZ);
+        if !(min..=max).contains(&rate_hz) {
+            return Err(crate::Error::Rate { rate_hz, min, max });
         }
-        let body = Body::new(config).map_err(|e| format!("robot configuration: {e}"))?;
+        let body = Body::new(config).map_err(crate::Error::Config)?;
         // What the body looks like before its first tick (a zero-time tick on a copy, so the
         // real body's tick count starts at 1 with the first real tick).
         let last = body.clone().tick(0.0, &Command::STAND);
@@ -62,12 +75,12 @@ impl Sim {
 
     /// Simulated time of the latest tick, seconds.
     pub fn time_s(&self) -> f64 {
-        self.last.tick as f64 / f64::from(self.rate_hz)
+        tick_time_s(self.last.tick, self.rate_hz)
     }
 
     /// Simulated time of tick `tick`, nanoseconds (the log's clock).
     pub fn tick_time_ns(&self, tick: u64) -> u64 {
-        tick.saturating_mul(1_000_000_000) / u64::from(self.rate_hz)
+        tick_time_ns(tick, self.rate_hz)
     }
 
     /// Runs exactly one control tick.
@@ -96,6 +109,66 @@ impl Sim {
             n += 1;
         }
         n
+    }
+}
+
+/// The window's live mode: the core's body, steered, at the fixed control rate, logged.
+pub struct SimSource {
+    sim: Sim,
+    steered: Steered,
+}
+
+impl SimSource {
+    /// Steers `sim`, logging to `log`.
+    pub fn new(sim: Sim, log: LogSession) -> SimSource {
+        SimSource {
+            sim,
+            steered: Steered::new(log),
+        }
+    }
+}
+
+impl Source for SimSource {
+    fn title(&self) -> String {
+        "quadwalk-viewer".to_owned()
+    }
+
+    fn advance(&mut self, dt_s: f64, sink: &mut dyn TickSink) -> Result<(), crate::Error> {
+        self.steered.controls.update(dt_s as f32);
+        let command = self.steered.controls.command();
+        let rate_hz = self.sim.rate_hz();
+        let log = &mut self.steered.log;
+        let mut failure = None;
+        self.sim.advance(dt_s, &command, |out| {
+            if let Err(e) = log.record(tick_time_ns(out.tick, rate_hz), &command, out) {
+                failure.get_or_insert(e);
+            }
+            sink.tick(tick_time_s(out.tick, rate_hz), out);
+        });
+        failure.map_or(Ok(()), Err)
+    }
+
+    fn current(&self) -> &TickOutput {
+        self.sim.last()
+    }
+
+    fn status(&self) -> Status {
+        Status {
+            name: "live".to_owned(),
+            time_s: self.sim.time_s(),
+            rate_hz: self.sim.rate_hz(),
+            log: self.steered.log.status().to_owned(),
+            mode: Some(quadwalk_log::mode_name(self.steered.controls.mode).to_owned()),
+        }
+    }
+
+    fn panel(&mut self, ui: &mut egui::Ui) {
+        let max_speed_mps = self.sim.config().gait.max_speed_mps;
+        hud::sliders(ui, &mut self.steered.controls, max_speed_mps);
+    }
+
+    fn steered(&mut self) -> Option<&mut Steered> {
+        Some(&mut self.steered)
     }
 }
 

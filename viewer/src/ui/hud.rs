@@ -1,13 +1,13 @@
 //! The egui HUD: a left panel (gait, state, steering, the seed's six sliders, joint angles and
 //! clamps, stability margin, fps, log, key help) and a bottom panel with live plots of the last
-//! seconds of joint angles and stability margin. In a replay the sliders give way to the
-//! player's pause, seek and speed controls.
+//! seconds of joint angles and stability margin. Each source adds its own part to the panel
+//! (the sliders, a replay's player, a robot's link and calibration): the HUD is handed a closure
+//! that draws it, and knows nothing of the sources.
 //!
 //! Pure egui: it runs on any [`egui::Context`], windowed or offscreen, and returns the rectangle
 //! left for the 3D view.
 
-use crate::ui::input::{Controls, KEY_HELP};
-use crate::sources::replay::Player;
+use crate::ui::input::Controls;
 use crate::ui::telemetry::History;
 use egui::{Color32, RichText};
 use egui_plot::{Line, Plot, PlotPoints};
@@ -36,36 +36,16 @@ pub struct HudInfo<'a> {
     pub gpu: &'a str,
     /// The plot's history.
     pub history: &'a History,
+    /// The operator's mode ("walk", "stand", "home") when the source is steered.
+    pub mode: Option<&'a str>,
+    /// The log can be started and stopped (the button shows).
+    pub loggable: bool,
+    /// The keys and what they do.
+    pub keys: &'a [(&'a str, &'a str)],
 }
 
-/// What the HUD can change.
-pub enum HudMode<'a> {
-    /// Live: the sliders steer.
-    Live(&'a mut Controls),
-    /// Replay: the player's controls.
-    Replay(&'a mut Player),
-    /// A still (screenshots of scripted runs): nothing to change.
-    Still,
-    /// A robot over the link (`--serial`): the sliders steer it; its link health, events and
-    /// the calibration panel.
-    Robot(&'a mut Controls, RobotPanel<'a>),
-}
-
-/// The robot's part of the HUD in live mode.
-pub struct RobotPanel<'a> {
-    /// The port.
-    pub port: String,
-    /// The link health line.
-    pub health: String,
-    /// The robot's phase ("ready", "calibrating", …), once known.
-    pub phase: Option<&'static str>,
-    /// The robot's latest events, oldest first.
-    pub events: Vec<String>,
-    /// Calibration: the servo being moved and what was found.
-    pub calibration: &'a mut crate::sources::robot::Calibration,
-    /// Where "save" writes, if anywhere.
-    pub save_to: Option<String>,
-}
+/// The source's part of the panel, drawn between the status and the joint angles.
+pub type Panel<'a> = dyn FnMut(&mut egui::Ui) + 'a;
 
 /// What the HUD returns.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -88,7 +68,7 @@ fn leg_color32(leg: LegId) -> Color32 {
 }
 
 /// Lays out the HUD in `ui` (the root ui of a pass).
-pub fn show(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &mut HudMode<'_>) -> HudResult {
+pub fn show(ui: &mut egui::Ui, info: &HudInfo<'_>, panel: &mut Panel<'_>) -> HudResult {
     let mut toggle_log = false;
     let frame = egui::Frame::side_top_panel(ui.style())
         .fill(Color32::from_rgba_unmultiplied(18, 20, 24, 235));
@@ -98,24 +78,15 @@ pub fn show(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &mut HudMode<'_>) -> Hu
         .frame(frame)
         .show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
-                toggle_log = status(ui, info, mode);
+                toggle_log = status(ui, info);
                 ui.separator();
-                match mode {
-                    HudMode::Live(controls) => sliders(ui, controls),
-                    HudMode::Replay(player) => replay_controls(ui, player),
-                    HudMode::Still => {}
-                    HudMode::Robot(controls, panel) => {
-                        robot_panel(ui, panel);
-                        ui.separator();
-                        sliders(ui, controls);
-                    }
-                }
+                panel(ui);
                 ui.separator();
                 joints(ui, info.out);
                 ui.separator();
                 egui::CollapsingHeader::new("keys")
                     .default_open(true)
-                    .show(ui, |ui| help(ui, mode));
+                    .show(ui, |ui| help(ui, info.keys));
             });
         });
     egui::Panel::bottom("plots")
@@ -130,7 +101,7 @@ pub fn show(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &mut HudMode<'_>) -> Hu
     }
 }
 
-fn status(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &HudMode<'_>) -> bool {
+fn status(ui: &mut egui::Ui, info: &HudInfo<'_>) -> bool {
     let out = info.out;
     ui.heading("quadwalk");
     wrapped_row(ui, "source", info.source);
@@ -142,8 +113,8 @@ fn status(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &HudMode<'_>) -> bool {
         };
         row(ui, "gait", out.gait.name().to_owned());
         row(ui, "state", out.state.name().to_owned());
-        if let HudMode::Live(c) | HudMode::Robot(c, _) = mode {
-            row(ui, "mode", format!("{:?}", c.mode).to_lowercase());
+        if let Some(mode) = info.mode {
+            row(ui, "mode", mode.to_owned());
         }
         row(
             ui,
@@ -182,9 +153,7 @@ fn status(ui: &mut egui::Ui, info: &HudInfo<'_>, mode: &HudMode<'_>) -> bool {
         wrapped_row(ui, key, value);
     }
     let mut toggle = false;
-    if matches!(mode, HudMode::Live(_) | HudMode::Robot(..))
-        && ui.button("start / stop log (L)").clicked()
-    {
+    if info.loggable && ui.button("start / stop log (L)").clicked() {
         toggle = true;
     }
     let s = &out.steering;
@@ -232,101 +201,14 @@ fn wrapped_row_with(ui: &mut egui::Ui, key_width: f32, key: RichText, value: Ric
     });
 }
 
-/// The link, the robot's events and the calibration panel.
-fn robot_panel(ui: &mut egui::Ui, panel: &mut RobotPanel<'_>) {
-    let wrap = |ui: &mut egui::Ui, text: RichText| ui.add(egui::Label::new(text).wrap());
-    wrap(
-        ui,
-        RichText::new(format!("robot on {}", panel.port)).strong(),
-    );
-    wrap(
-        ui,
-        RichText::new(format!("phase: {}", panel.phase.unwrap_or("unknown"))),
-    );
-    wrap(ui, RichText::new(&panel.health).monospace().small());
-    for line in &panel.events {
-        wrap(ui, RichText::new(line).small());
-    }
-    egui::CollapsingHeader::new("calibrate servos")
-        .default_open(false)
-        .show(ui, |ui| calibration_panel(ui, panel));
+/// A label that wraps within the panel.
+pub fn wrapped(ui: &mut egui::Ui, text: RichText) -> egui::Response {
+    ui.add(egui::Label::new(text).wrap())
 }
 
-fn calibration_panel(ui: &mut egui::Ui, panel: &mut RobotPanel<'_>) {
-    use crate::sources::robot::Field;
-    let c = &mut *panel.calibration;
-    ui.label(
-        RichText::new(
-            "Stand the robot, then pick a servo and move it: the body stops and every other \
-             servo holds. Note home, zero (leg straight down) and the limits, then save.",
-        )
-        .small(),
-    );
-    egui::ComboBox::from_label("servo")
-        .selected_text(c.leg.joint_name(c.joint))
-        .show_ui(ui, |ui| {
-            for leg in LegId::ALL {
-                for joint in Joint::ALL {
-                    let selected = (c.leg, c.joint) == (leg, joint);
-                    if ui
-                        .selectable_label(selected, leg.joint_name(joint))
-                        .clicked()
-                    {
-                        c.leg = leg;
-                        c.joint = joint;
-                    }
-                }
-            }
-        });
-    ui.add(
-        egui::Slider::new(&mut c.servo_deg, 0.0..=270.0)
-            .text("servo °")
-            .fixed_decimals(1),
-    );
-    c.moving |= ui.button("move this servo").clicked();
-    ui.horizontal(|ui| {
-        for (name, field) in [
-            ("home", Field::Home),
-            ("zero", Field::Zero),
-            ("min", Field::Min),
-            ("max", Field::Max),
-        ] {
-            if ui.button(format!("= {name}")).clicked() {
-                c.set(field);
-            }
-        }
-    });
-    let found = c.found[c.leg.index()][c.joint.index()];
-    let show = |v: Option<f32>| v.map_or_else(|| "–".to_owned(), |v| format!("{v:.1}"));
-    ui.monospace(format!(
-        "home {}  zero {}  min {}  max {}",
-        show(found.home),
-        show(found.zero),
-        show(found.min),
-        show(found.max)
-    ));
-    ui.horizontal(|ui| {
-        match &panel.save_to {
-            Some(path) => {
-                if ui.button("save").on_hover_text(path.as_str()).clicked() {
-                    c.save_requested = true;
-                }
-            }
-            None => {
-                ui.label(RichText::new("start with --robot DIR to save").small());
-            }
-        }
-        if ui.button("done (re-arm)").clicked() {
-            c.leave_requested = true;
-        }
-    });
-    if !c.status.is_empty() {
-        ui.add(egui::Label::new(RichText::new(&c.status).small()).wrap());
-    }
-}
-
-/// The seed's six sliders, in `Steering::from_seed` order, plus the speed.
-fn sliders(ui: &mut egui::Ui, controls: &mut Controls) {
+/// The seed's six sliders, in `Steering::from_seed` order, plus the speed (up to the robot's
+/// `max_speed_mps`): a steered source's part of the panel.
+pub fn sliders(ui: &mut egui::Ui, controls: &mut Controls, max_speed_mps: f32) {
     ui.label(RichText::new("steering (the seed's sliders)").strong());
     let s = &mut controls.steering;
     let mut changed = false;
@@ -348,7 +230,7 @@ fn sliders(ui: &mut egui::Ui, controls: &mut Controls) {
     }
     changed |= ui
         .add(
-            egui::Slider::new(&mut s.speed_mps, 0.0..=0.4)
+            egui::Slider::new(&mut s.speed_mps, 0.0..=max_speed_mps)
                 .text("speed m/s")
                 .fixed_decimals(2),
         )
@@ -356,39 +238,6 @@ fn sliders(ui: &mut egui::Ui, controls: &mut Controls) {
     if changed && s.wants_motion() {
         controls.mode = quadwalk_core::Mode::Walk;
     }
-}
-
-fn replay_controls(ui: &mut egui::Ui, player: &mut Player) {
-    ui.label(RichText::new("replay").strong());
-    ui.horizontal(|ui| {
-        if ui
-            .button(if player.paused { "play" } else { "pause" })
-            .clicked()
-        {
-            player.paused = !player.paused;
-        }
-        if ui.button("restart").clicked() {
-            player.seek(0.0);
-        }
-    });
-    let mut t = player.time_s();
-    let end = player.duration_s();
-    if ui
-        .add(
-            egui::Slider::new(&mut t, 0.0..=end)
-                .text("time s")
-                .fixed_decimals(2),
-        )
-        .changed()
-    {
-        player.seek(t);
-    }
-    ui.add(
-        egui::Slider::new(&mut player.speed, 0.05..=8.0)
-            .logarithmic(true)
-            .text("speed x")
-            .fixed_decimals(2),
-    );
 }
 
 fn joints(ui: &mut egui::Ui, out: &TickOutput) {
@@ -417,21 +266,7 @@ fn joints(ui: &mut egui::Ui, out: &TickOutput) {
     });
 }
 
-fn help(ui: &mut egui::Ui, mode: &HudMode<'_>) {
-    let replay: &[(&str, &str)] = &[
-        ("Space", "pause / play"),
-        ("Left / Right", "seek -1 s / +1 s"),
-        ("Up / Down", "speed x2 / x0.5"),
-        ("H", "restart"),
-        ("Esc", "quit"),
-        ("Tab", "hide / show the HUD"),
-        ("mouse", "drag: orbit, right drag: pan, wheel: zoom"),
-    ];
-    let keys = if matches!(mode, HudMode::Replay(_)) {
-        replay
-    } else {
-        KEY_HELP
-    };
+fn help(ui: &mut egui::Ui, keys: &[(&str, &str)]) {
     for (k, v) in keys {
         wrapped_row_with(ui, 96.0, RichText::new(*k).monospace(), RichText::new(*v));
     }
@@ -536,14 +371,14 @@ pub fn run(
     ctx: &egui::Context,
     input: egui::RawInput,
     info: &HudInfo<'_>,
-    mode: &mut HudMode<'_>,
+    panel: &mut Panel<'_>,
 ) -> (HudResult, egui::FullOutput) {
     let mut result = HudResult {
         scene_rect: [0.0; 4],
         toggle_log: false,
     };
     let output = ctx.run_ui(input, |ui| {
-        result = show(ui, info, mode);
+        result = show(ui, info, panel);
     });
     (result, output)
 }
@@ -628,6 +463,9 @@ mod tests {
             source: "test",
             gpu: "none",
             history: &history,
+            mode: Some("walk"),
+            loggable: true,
+            keys: crate::ui::input::KEY_HELP,
         };
         let ctx = egui::Context::default();
         let mut controls = Controls::default();
@@ -638,7 +476,7 @@ mod tests {
                 &ctx,
                 offscreen_input(1280, 720, f64::from(frame) / 60.0),
                 &info,
-                &mut HudMode::Live(&mut controls),
+                &mut |ui: &mut egui::Ui| sliders(ui, &mut controls, 0.4),
             );
             let mut full = full;
             full.textures_delta.clear();

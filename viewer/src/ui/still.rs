@@ -1,10 +1,13 @@
 //! Offscreen frames: the scene (and optionally the HUD) rendered into a texture and read back,
 //! for `--screenshot`, `--bench-frames` and the GPU tests. No window, no display server.
 
+use crate::Error;
 use crate::render::batch::Batches;
 use crate::render::camera::OrbitCamera;
-use crate::render::gpu::{FrameRenderer, Gpu, HudDraw, HudFrame, OFFSCREEN_FORMAT, Offscreen, Viewport};
-use crate::ui::hud::{self, HudInfo, HudMode};
+use crate::render::gpu::{
+    FrameRenderer, Gpu, GpuError, HudCache, HudFrame, OFFSCREEN_FORMAT, Offscreen,
+};
+use crate::ui::hud::{self, HudInfo};
 use crate::ui::scene::{self, BodyView, SceneOptions, Trails, color};
 use quadwalk_core::{TickOutput, Vector3};
 
@@ -26,12 +29,12 @@ pub struct StillRenderer {
     batches: Batches,
     frames: u64,
     hud_cpu_ms: f64,
-    hud_viewport: Option<Viewport>,
+    hud_cache: HudCache,
 }
 
 impl StillRenderer {
     /// A headless GPU and a `width` × `height` target.
-    pub fn new(width: u32, height: u32) -> Result<StillRenderer, String> {
+    pub fn new(width: u32, height: u32) -> Result<StillRenderer, GpuError> {
         let gpu = Gpu::headless()?;
         let target = Offscreen::new(&gpu, width, height)?;
         let frame = FrameRenderer::new(&gpu, OFFSCREEN_FORMAT);
@@ -43,7 +46,7 @@ impl StillRenderer {
             batches: Batches::default(),
             frames: 0,
             hud_cpu_ms: 0.0,
-            hud_viewport: None,
+            hud_cache: HudCache::default(),
         })
     }
 
@@ -85,10 +88,7 @@ impl StillRenderer {
         self.frames += 1;
         let mut viewport = [0.0, 0.0, w as f32, h as f32];
         let hud_started = std::time::Instant::now();
-        let reuse = match (hud, self.hud_viewport) {
-            (Some(_), Some(v)) if !refresh_hud => Some(v),
-            _ => None,
-        };
+        let reuse = self.hud_cache.reusable(hud.is_some(), refresh_hud);
         let hud = if reuse.is_some() { None } else { hud };
         let mut hud_frame = hud.map(|info| {
             let time = self.frames as f64 / 60.0;
@@ -96,7 +96,7 @@ impl StillRenderer {
                 &self.egui,
                 hud::offscreen_input(w, h, time),
                 info,
-                &mut HudMode::Still,
+                &mut |_: &mut egui::Ui| {},
             );
             viewport = result.scene_rect;
             HudFrame {
@@ -107,16 +107,12 @@ impl StillRenderer {
         });
         self.hud_cpu_ms = hud_started.elapsed().as_secs_f64() * 1e3;
         if hud_frame.is_some() {
-            self.hud_viewport = Some(viewport);
+            self.hud_cache.rendered(viewport);
         }
         if let Some(v) = reuse {
             viewport = v;
         }
-        let draw = match (hud_frame.as_mut(), reuse) {
-            (Some(f), _) => HudDraw::Fresh(f),
-            (None, Some(_)) => HudDraw::Cached,
-            (None, None) => HudDraw::None,
-        };
+        let draw = HudCache::draw(hud_frame.as_mut(), reuse);
         self.frame.render(
             &self.gpu,
             self.target.view(),
@@ -136,16 +132,19 @@ impl StillRenderer {
     }
 
     /// Reads the last frame back.
-    pub fn read(&self) -> Result<image::RgbaImage, String> {
+    pub fn read(&self) -> Result<image::RgbaImage, GpuError> {
         self.target.read(&self.gpu)
     }
 }
 
 /// Writes `image` as PNG at `path`.
-pub fn save_png(image: &image::RgbaImage, path: &std::path::Path) -> Result<(), String> {
+pub fn save_png(image: &image::RgbaImage, path: &std::path::Path) -> Result<(), Error> {
     image
         .save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| format!("{}: cannot write PNG: {e}", path.display()))
+        .map_err(|source| Error::Png {
+            path: path.to_owned(),
+            source,
+        })
 }
 
 /// Renders a still of `out` to a PNG (with the HUD unless `hud` is `None`).
@@ -155,7 +154,7 @@ pub fn screenshot(
     out: &TickOutput,
     trails: &Trails,
     hud: Option<&HudInfo<'_>>,
-) -> Result<(), String> {
+) -> Result<(), Error> {
     let mut r = StillRenderer::new(size[0], size[1])?;
     let camera = camera_for(out);
     // egui needs a pass or two to settle its layout: render twice, keep the last.
