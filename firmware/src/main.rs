@@ -6,6 +6,9 @@
 //!   (100 Hz): feed the received bytes to the robot, one `Body::tick`, one I2C burst of the 12
 //!   pulses. USB full-speed CDC-ACM serial carries `quadwalk-link` frames: requests in;
 //!   answers, events and telemetry (every control step) out.
+//! - **Watchdog**: the RTWDOG resets the chip when a control step stalls for 50 ms
+//!   ([`watchdog`]); every I2C transfer is bounded ([`i2c`]); the reset reason goes to the
+//!   host (`Event::Boot`, telemetry), and after a watchdog reset the robot waits disarmed.
 //! - **Expected behaviour**: the LED lights at power-up, blinks at 2 Hz while the robot boots
 //!   (attach → home for 1 s → timed move to the walking position), at 1 Hz once it accepts
 //!   commands (`Event::Ready` on the link), at 5 Hz in the safe state after a fault or
@@ -17,19 +20,23 @@
 
 mod board;
 mod config;
+mod i2c;
 mod serial;
+mod watchdog;
 
 #[rtic::app(device = teensy4_bsp, peripherals = true)]
 mod app {
-    use crate::board::{self, ControlTimer, I2c, Usb, UsbStorage};
+    use crate::board::{self, ControlTimer, Usb, UsbStorage};
     use crate::config;
+    use crate::i2c::BoundedI2c;
     use crate::serial::{FrameWriter, RxQueue, TxQueue};
+    use crate::watchdog::{self, Watchdog};
     use quadwalk_robot::{Pca9685Bus, Phase, Robot};
     use teensy4_bsp::{self as bsp, hal::gpio::Output};
     use usb_device::device::UsbDeviceState;
 
     /// The robot on the PCA9685 bus.
-    type AppRobot = Robot<Pca9685Bus<I2c, Output>>;
+    type AppRobot = Robot<Pca9685Bus<BoundedI2c, Output>>;
 
     #[shared]
     struct Shared {
@@ -43,16 +50,20 @@ mod app {
     struct Local {
         robot: AppRobot,
         timer: ControlTimer,
+        watchdog: Watchdog,
         led: bsp::board::Led,
         usb: Usb,
     }
 
     #[init(local = [usb_storage: UsbStorage = UsbStorage::new()])]
     fn init(cx: init::Context) -> (Shared, Local) {
+        // Why the chip reset, before anything can reset it again.
+        let reset = watchdog::take_reset_reason();
         let board = board::init(cx.device, cx.local.usb_storage);
-        let bus = Pca9685Bus::new(board.i2c, board.oe);
+        let bus = Pca9685Bus::new(BoundedI2c::new(board.i2c), board.oe);
         let robot = match Robot::new(bus, config::ROBOT, config::SETTINGS) {
-            Ok(robot) => robot,
+            // After a watchdog reset it waits, disarmed, for the host's Arm.
+            Ok(robot) => robot.with_reset_reason(reset),
             // The configuration is a constant checked by the host tests: unreachable in
             // practice, and the panic handler keeps the outputs off.
             Err(_) => panic!("invalid robot configuration"),
@@ -65,6 +76,8 @@ mod app {
             Local {
                 robot,
                 timer: board.timer,
+                // Last: the first control step (10 ms from now) feeds it.
+                watchdog: Watchdog::start(),
                 led: board.led,
                 usb: board.usb,
             },
@@ -79,10 +92,14 @@ mod app {
     }
 
     /// The fixed-rate control step: commands received so far, one robot step, heartbeat.
-    #[task(binds = PIT, priority = 2, local = [robot, timer, led], shared = [rx, tx])]
+    #[task(binds = PIT, priority = 2, local = [robot, timer, watchdog, led], shared = [rx, tx])]
     fn control(mut cx: control::Context) {
         let control::LocalResources {
-            robot, timer, led, ..
+            robot,
+            timer,
+            watchdog,
+            led,
+            ..
         } = cx.local;
         if !timer.take_tick() {
             return;
@@ -98,6 +115,8 @@ mod app {
             rx.clear();
             robot.step(now, &mut out);
         });
+        // The step completed: a stalled one never gets here, and the RTWDOG resets the chip.
+        watchdog.feed();
         heartbeat(led, robot.phase(), robot.steps());
         rtic::pend(bsp::Interrupt::USB_OTG1);
     }
