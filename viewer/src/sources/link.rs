@@ -358,12 +358,21 @@ fn synchronise(
     let mut last_ping: Option<Instant> = None;
     let mut synced = false;
     let mut fresh = Vec::new();
+    // Frames of another protocol version: a robot whose firmware is older or newer than this
+    // viewer. Saying so beats "no answer".
+    let mut other_version = None;
     while !stop.load(Ordering::Relaxed) {
         if started.elapsed() > SYNC_TIMEOUT {
-            return Err(format!(
-                "no answer to a ping within {} s (is a quadwalk robot on this port?)",
-                SYNC_TIMEOUT.as_secs()
-            ));
+            return Err(match other_version {
+                Some(v) => format!(
+                    "the robot speaks quadwalk-link version {v}, this viewer version {}: flash the firmware of this version (cd firmware && cargo flash)",
+                    quadwalk_link::VERSION
+                ),
+                None => format!(
+                    "no answer to a ping within {} s (is a quadwalk robot on this port?)",
+                    SYNC_TIMEOUT.as_secs()
+                ),
+            });
         }
         if last_ping.is_none_or(|t| t.elapsed() >= SYNC_REPING) {
             let ping = (seq.next(), stamp());
@@ -384,6 +393,7 @@ fn synchronise(
             LinkEvent::Report(Report::Pong {
                 seq, host_time_us, ..
             }) if pings.contains(&(seq, host_time_us)) => synced = true,
+            LinkEvent::Rejected(DecodeError::Version(v)) => other_version = Some(v),
             _ => {}
         })?;
         if synced {
@@ -634,6 +644,48 @@ mod tests {
         assert_eq!(probe(&Port::Tcp(addr.to_string())), Ok(()));
         drop(listener);
         assert!(probe(&Port::Tcp(addr.to_string())).is_err());
+    }
+
+    /// A robot that answers every read with the same bytes, and takes what is written.
+    struct Replies(&'static [u8]);
+
+    impl Read for Replies {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            let n = self.0.len().min(buf.len());
+            buf[..n].copy_from_slice(&self.0[..n]);
+            std::thread::sleep(Duration::from_millis(20));
+            Ok(n)
+        }
+    }
+
+    impl Write for Replies {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_robot_of_another_link_version_is_named_as_such() {
+        // An `Ack { seq: 300, step: 500 }` of link version 2 (its golden frame): a robot whose
+        // firmware is older than this viewer.
+        let v2 = b"\x02\x02\x09\xac\x02\xf4\x03\x78\x07\xea\x11\x00";
+        let mut robot = Replies(v2);
+        let stop = AtomicBool::new(false);
+        let e = synchronise(
+            &mut robot,
+            &mut Decoder::new(),
+            &Sequence(AtomicU32::new(1)),
+            &stop,
+        )
+        .expect_err("no pong of this version");
+        assert!(
+            e.contains("the robot speaks quadwalk-link version 2")
+                && e.contains(&format!("this viewer version {}", quadwalk_link::VERSION)),
+            "{e}"
+        );
     }
 
     #[test]
