@@ -25,6 +25,11 @@ pub const NO_STD_CRATES: &[&str] = &[
     "quadwalk-scenario",
 ];
 
+/// The oldest Rust every crate but the viewer declares (the workspace's `rust-version`; the
+/// firmware's too), and is checked with. The viewer declares what egui needs (1.95): the
+/// stable toolchain of the other stages.
+pub const MSRV: &str = "1.89";
+
 /// The rustup components the stages use.
 pub const RUST_COMPONENTS: &[&str] = &["rustfmt", "clippy"];
 
@@ -71,6 +76,11 @@ pub const STAGES: &[Stage] = &[
         name: "no_std",
         title: "no_std crates: cargo build --release --target thumbv7em-none-eabihf",
         run: no_std,
+    },
+    Stage {
+        name: "msrv",
+        title: "every crate but the viewer: cargo check with Rust 1.89, the declared rust-version (rustup installs it)",
+        run: msrv,
     },
     Stage {
         name: "urdf",
@@ -199,6 +209,20 @@ fn no_std(ctx: &Ctx) -> Result<(), Error> {
             .run()?;
     }
     Ok(())
+}
+
+/// Every crate but the viewer builds with the oldest Rust it declares ([`MSRV`]): a firmware
+/// or library user need not follow stable. Its own target directory: another compiler's
+/// artifacts.
+fn msrv(ctx: &Ctx) -> Result<(), Error> {
+    ctx.cmd("rustup")
+        .args(["toolchain", "install", MSRV, "--profile", "minimal"])
+        .run()?;
+    ctx.cmd("rustup")
+        .args(["run", MSRV, "cargo", "check", "--workspace"])
+        .args(["--exclude", "quadwalk-viewer"])
+        .env("CARGO_TARGET_DIR", ctx.target_dir.join("msrv"))
+        .run()
 }
 
 /// ROS's own parser accepts the robot description (quadwalk-model's CLI test, opted in).
@@ -547,8 +571,8 @@ mod tests {
         assert_eq!(
             names,
             [
-                "setup", "fmt", "clippy", "fresh", "test", "no_std", "urdf", "log", "render",
-                "window", "firmware", "m7", "doc"
+                "setup", "fmt", "clippy", "fresh", "test", "no_std", "msrv", "urdf", "log",
+                "render", "window", "firmware", "m7", "doc"
             ],
             "update the README and the brief of `cargo xtask test` too"
         );
