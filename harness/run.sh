@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Proves the promise of docs/design.md §1 on an emulated Cortex-M7: the scripted 60 s scenario (crates/quadwalk-scenario)
 # must give the same stream hash on the host and on QEMU's mps2-an500 (Cortex-M7), bit for bit.
-# Then prints the instructions each Body::tick executed on the M7.
+# Then prints the instructions each Body::tick executed on the M7, and measures the robot
+# application's control step's stack depth by stack painting (harness/m7/src/bin/stack.rs; fails
+# above half the firmware's 16 KiB stack).
 #
 #   harness/run.sh                  # both M7 builds, host comparison, instruction counts
 #   QW_M7_CPUS=generic harness/run.sh
@@ -145,5 +147,22 @@ for variant in $cpus; do
             printf "      at 600 MHz and 1 instruction/cycle (rough): max %.0f us of the %.0f ms tick\n", v[n] / 600, 1000 / rate
         }'
 done
+# The control task's stack: the `stack` binary of harness/m7 (built above with the firmware's
+# flags) paints the stack, runs the robot application's control step through every path and
+# reports the deepest it went (src/bin/stack.rs). The firmware's stack is 16 KiB; the control
+# task may preempt the USB task and adds two exception frames, so its own depth must stay under
+# half of it.
+stack_budget=$((16 * 1024 / 2))
+echo "== control task stack on the M7 (cortex-m7, stack painting)"
+stack_elf="$work/cortex-m7/thumbv7em-none-eabihf/release/stack"
+[ -f "$stack_elf" ] || stack_elf="$(build_m7 cortex-m7 | sed 's#/quadwalk-m7$#/stack#')"
+run_qemu "$stack_elf" "$work/stack.txt"
+stack_bytes="$(sed -n 's/^stack_bytes=//p' "$work/stack.txt")"
+[ -n "$stack_bytes" ] || die "the stack binary printed no stack_bytes"
+echo "      worst-case control step: $stack_bytes bytes of the firmware's 16384-byte stack ($((stack_bytes * 100 / 16384)) %); budget $stack_budget"
+if [ "$stack_bytes" -gt "$stack_budget" ]; then
+    echo "FAIL  the control step's stack ($stack_bytes bytes) is over half the firmware's stack"
+    status=1
+fi
 echo "== done in $((SECONDS - start_s)) s (outputs in $work)"
 exit "$status"
