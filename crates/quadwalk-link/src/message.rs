@@ -352,10 +352,11 @@ impl ResetReason {
             ResetReason::Watchdog | ResetReason::Lockup | ResetReason::Overheat
         )
     }
+}
 
-    /// The reason's name, as shown to people.
-    pub const fn name(self) -> &'static str {
-        match self {
+impl core::fmt::Display for ResetReason {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
             ResetReason::PowerOn => "power-on",
             ResetReason::Watchdog => "watchdog",
             ResetReason::Lockup => "lockup or software reset",
@@ -363,13 +364,7 @@ impl ResetReason {
             ResetReason::Debugger => "debugger",
             ResetReason::Overheat => "overheat",
             ResetReason::Unknown => "unknown",
-        }
-    }
-}
-
-impl core::fmt::Display for ResetReason {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(self.name())
+        })
     }
 }
 

@@ -131,33 +131,18 @@ fn every_report_round_trips() {
         })
         .collect();
     assert_covers("Event", events.iter().copied(), EVENTS, event_kind);
-    assert_covers(
-        "Event::Fault",
-        events.iter().filter_map(|e| match e {
-            quadwalk_link::Event::Fault(f) => Some(*f),
-            _ => None,
-        }),
-        FAULTS,
-        fault_kind,
-    );
-    assert_covers(
-        "Fault::cause",
-        events.iter().filter_map(|e| match e {
-            quadwalk_link::Event::Fault(f) => Some(f.cause),
-            _ => None,
-        }),
-        BUS_ERRORS,
-        bus_error_kind,
-    );
-    assert_covers(
-        "Event::Boot",
-        events.iter().filter_map(|e| match e {
-            quadwalk_link::Event::Boot(r) => Some(*r),
-            _ => None,
-        }),
-        RESET_REASONS,
-        reset_reason_kind,
-    );
+    let (mut faults, mut boots) = (Vec::new(), Vec::new());
+    for event in &events {
+        match *event {
+            quadwalk_link::Event::Fault(f) => faults.push(f),
+            quadwalk_link::Event::Boot(r) => boots.push(r),
+            _ => {}
+        }
+    }
+    assert_covers("Event::Fault", faults.iter().copied(), FAULTS, fault_kind);
+    let causes = faults.iter().map(|f| f.cause);
+    assert_covers("Fault::cause", causes, BUS_ERRORS, bus_error_kind);
+    assert_covers("Event::Boot", boots, RESET_REASONS, reset_reason_kind);
     let telemetry: Vec<&Telemetry> = reports
         .iter()
         .filter_map(|r| match r {

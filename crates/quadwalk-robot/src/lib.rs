@@ -98,7 +98,12 @@
 //! The firmware's panic handler drives the OE pin high itself; its hardware watchdog resets
 //! the processor when a control step stalls, and the next boot reports why
 //! ([`Robot::with_reset_reason`], [`Event::Boot`] at step 1, [`ResetReason`] in every
-//! telemetry).
+//! telemetry). After a reset that answered a failure ([`ResetReason::is_failure`]: the
+//! watchdog, a lockup, overheating) the robot starts [`Phase::Disarmed`] — its first step puts
+//! the board to sleep — and boots only on `Arm`.
+//!
+//! [`recovery`] is the I2C bus clear (nine clocks and a STOP) and [`rt1062`] the chip's reset
+//! and timeout arithmetic, both for the firmware and tested here.
 //!
 //! ## Units
 //! Time in microseconds ([`Instant`]) and milliseconds (settings); pulses in PCA9685 ticks

@@ -75,65 +75,53 @@ mod tests {
         std::vec![T::set(State::Low), T::set(State::High)]
     }
 
+    /// SCL's transactions for `clocks` pulses: released, the pulses, the STOP's low-high.
+    fn scl_for(clocks: u8) -> Vec<T> {
+        let mut t = std::vec![T::set(State::High)];
+        for _ in 0..clocks {
+            t.extend(stop());
+        }
+        t.extend(stop());
+        t
+    }
+
+    /// Runs [`clear_bus`] on mocks expecting `clocks` pulses on SCL and these SDA reads: the
+    /// first (before the clocks), one before each pulse and the one that ends them, and
+    /// `last` after the STOP.
+    fn recover(clocks: u8, reads: &[State], last: State) -> Recovery {
+        let mut sda_t = std::vec![T::set(State::High)];
+        sda_t.extend(reads.iter().map(|s| T::get(*s)));
+        sda_t.extend(stop());
+        sda_t.push(T::get(last));
+        let (mut scl, mut sda) = (Mock::new(&scl_for(clocks)), Mock::new(&sda_t));
+        let r = clear_bus(&mut scl, &mut sda, &mut NoopDelay).unwrap();
+        scl.done();
+        sda.done();
+        r
+    }
+
     #[test]
     fn a_device_holding_sda_gets_clocks_until_it_lets_go_then_a_stop() {
-        // SCL: release, 3 pulses, then the STOP's low-high.
-        let mut scl_t = std::vec![T::set(State::High)];
-        for _ in 0..3 {
-            scl_t.extend([T::set(State::Low), T::set(State::High)]);
-        }
-        scl_t.extend(stop());
-        // SDA: release, low (stuck), low ×3 checks then high, the STOP, high at the end.
-        let mut sda_t = std::vec![T::set(State::High), T::get(State::Low)];
-        sda_t.extend([T::get(State::Low), T::get(State::Low), T::get(State::Low)]);
-        sda_t.push(T::get(State::High));
-        sda_t.extend(stop());
-        sda_t.push(T::get(State::High));
-        let mut scl = Mock::new(&scl_t);
-        let mut sda = Mock::new(&sda_t);
-        let r = clear_bus(&mut scl, &mut sda, &mut NoopDelay).unwrap();
+        // Stuck, still low before each of 3 pulses, then released.
+        let reads = [State::Low; 4].into_iter().chain([State::High]);
+        let reads: Vec<State> = reads.collect();
         assert_eq!(
-            r,
+            recover(3, &reads, State::High),
             Recovery {
                 was_stuck: true,
                 clocks: 3,
                 freed: true
             }
         );
-        scl.done();
-        sda.done();
     }
 
     #[test]
     fn a_free_bus_gets_only_a_stop_and_a_dead_one_nine_clocks() {
-        let mut scl_t = std::vec![T::set(State::High)];
-        scl_t.extend(stop());
-        let mut sda_t = std::vec![
-            T::set(State::High),
-            T::get(State::High),
-            T::get(State::High)
-        ];
-        sda_t.extend(stop());
-        sda_t.push(T::get(State::High));
-        let (mut scl, mut sda) = (Mock::new(&scl_t), Mock::new(&sda_t));
-        let r = clear_bus(&mut scl, &mut sda, &mut NoopDelay).unwrap();
+        let r = recover(0, &[State::High, State::High], State::High);
         assert_eq!((r.was_stuck, r.clocks, r.freed), (false, 0, true));
-        scl.done();
-        sda.done();
-
-        let mut scl_t = std::vec![T::set(State::High)];
-        for _ in 0..CLOCKS {
-            scl_t.extend([T::set(State::Low), T::set(State::High)]);
-        }
-        scl_t.extend(stop());
-        let mut sda_t = std::vec![T::set(State::High), T::get(State::Low)];
-        sda_t.extend((0..CLOCKS).map(|_| T::get(State::Low)));
-        sda_t.extend(stop());
-        sda_t.push(T::get(State::Low));
-        let (mut scl, mut sda) = (Mock::new(&scl_t), Mock::new(&sda_t));
-        let r = clear_bus(&mut scl, &mut sda, &mut NoopDelay).unwrap();
+        // Low before the clocks and before each of the nine: no read after the ninth.
+        let reads = [State::Low; 1 + CLOCKS as usize];
+        let r = recover(CLOCKS, &reads, State::Low);
         assert_eq!((r.was_stuck, r.clocks, r.freed), (true, 9, false));
-        scl.done();
-        sda.done();
     }
 }

@@ -185,12 +185,15 @@ mod tests {
 
     #[test]
     fn faults_and_the_soak_are_flags() {
-        let a = args(&["--fault", "nack@5+1.5", "--fault", "hang@10+0.2"])
-            .unwrap()
-            .unwrap();
-        let o = options(&a).unwrap();
-        assert_eq!(o.faults.windows().len(), 2);
-        assert_eq!(o.faults.windows()[1].kind, crate::faults::FaultKind::Hang);
+        let windows = options(
+            &args(&["--fault", "nack@5+1.5", "--fault", "hang@10+0.2"])
+                .unwrap()
+                .unwrap(),
+        )
+        .unwrap()
+        .faults;
+        assert_eq!(windows.windows().len(), 2);
+        assert_eq!(windows.windows()[1].kind, crate::faults::FaultKind::Hang);
         let a = args(&["--soak", "60", "--seed", "9"]).unwrap().unwrap();
         assert_eq!((a.soak, a.seed), (Some(60), 9));
         let stop = AtomicBool::new(false);

@@ -231,6 +231,12 @@ impl Sim {
 
     /// Queues `request` for the robot's next step; its sequence number.
     pub fn send(&mut self, request: Request) -> u32 {
+        self.queue(request, None)
+    }
+
+    /// Queues a delimiter and `request`'s frame, whole (its time is noted: the watchdog check)
+    /// or `cut` after that many bytes (at most all but its delimiter); its sequence number.
+    fn queue(&mut self, request: Request, cut: Option<usize>) -> u32 {
         self.seq = self.seq.wrapping_add(1);
         let mut buf = [0u8; MAX_FRAME];
         let message = HostMessage {
@@ -238,9 +244,10 @@ impl Sim {
             request,
         };
         if let Ok(frame) = encode(&message, &mut buf) {
+            let keep = cut.map_or(frame.len(), |n| n.min(frame.len().saturating_sub(1)));
             self.inbox.push(0);
-            self.inbox.extend_from_slice(frame);
-            self.last_frame_pending = true;
+            self.inbox.extend(frame.iter().take(keep));
+            self.last_frame_pending |= cut.is_none();
         }
         self.seq
     }
@@ -250,19 +257,10 @@ impl Sim {
         self.inbox.extend_from_slice(bytes);
     }
 
-    /// Queues the first `keep` bytes of `request`'s frame only: the link dropped mid-frame.
+    /// Queues the first `keep` bytes of `request`'s frame only (never the whole frame): the
+    /// link dropped mid-frame.
     pub fn send_truncated(&mut self, request: Request, keep: usize) {
-        self.seq = self.seq.wrapping_add(1);
-        let mut buf = [0u8; MAX_FRAME];
-        let message = HostMessage {
-            seq: self.seq,
-            request,
-        };
-        if let Ok(frame) = encode(&message, &mut buf) {
-            let keep = keep.min(frame.len().saturating_sub(1));
-            self.inbox.push(0);
-            self.inbox.extend(frame.iter().take(keep));
-        }
+        self.queue(request, Some(keep));
     }
 
     /// One control step: the queued bytes, the step, the hardware watchdog, the checks.

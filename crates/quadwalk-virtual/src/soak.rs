@@ -43,6 +43,10 @@ impl Rng {
     pub fn one_in(&mut self, n: u64) -> bool {
         self.below(n) == 0
     }
+    /// `n` random bytes.
+    pub fn bytes(&mut self, n: usize) -> Vec<u8> {
+        (0..n).map(|_| self.next_u64() as u8).collect()
+    }
 }
 
 /// What the random host does for a while.
@@ -269,9 +273,8 @@ pub fn soak(
             }
             if behaviour == Behaviour::Noisy && rng.one_in(10) {
                 if rng.one_in(2) {
-                    let garbage: Vec<u8> = (0..rng.between(1, 64))
-                        .map(|_| rng.next_u64() as u8)
-                        .collect();
+                    let n = rng.between(1, 64) as usize;
+                    let garbage = rng.bytes(n);
                     sim.send_bytes(&garbage);
                 } else {
                     let command = random_command(&mut rng);

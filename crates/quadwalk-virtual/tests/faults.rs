@@ -44,6 +44,15 @@ fn walking(plan: FaultPlan) -> Sim {
     sim
 }
 
+/// A walking robot ([`walking`]) whose bus fails as `kind` from `after_us` on for
+/// `duration_us`; the robot and the fault's start.
+fn walking_then(kind: FaultKind, after_us: u64, duration_us: u64) -> (Sim, u64) {
+    let mut sim = walking(FaultPlan::none());
+    let start = sim.now_us() + after_us;
+    sim.plan_mut().push(window(kind, start, duration_us));
+    (sim, start)
+}
+
 /// Steps (pinging every step) until `done`, at most `limit` steps; the steps it took.
 fn step_until(sim: &mut Sim, limit: u64, done: impl Fn(&Sim) -> bool) -> u64 {
     for n in 1..=limit {
@@ -97,11 +106,7 @@ fn recovers(sim: &mut Sim) {
 
 #[test]
 fn a_board_that_stops_acknowledging_is_a_fault_within_three_steps_and_arm_recovers() {
-    let start = 3_000_000;
-    let mut sim = walking(FaultPlan::none());
-    let start = start.max(sim.now_us() + PERIOD_US);
-    sim.plan_mut()
-        .push(window(FaultKind::Nack, start, 1_000_000));
+    let (mut sim, start) = walking_then(FaultKind::Nack, PERIOD_US, 1_000_000);
     let writes = sim.robot().bus().state().writes;
     let steps = step_until(&mut sim, 1_000, |s| s.robot().phase().is_safe());
     let before = steps - 3;
@@ -179,10 +184,7 @@ fn a_blip_shorter_than_the_fault_limit_is_ridden_through_with_the_counters_right
 
 #[test]
 fn a_stuck_bus_is_recovered_by_the_driver_counted_and_faults_when_it_stays_stuck() {
-    let mut sim = walking(FaultPlan::none());
-    let start = sim.now_us() + PERIOD_US;
-    sim.plan_mut()
-        .push(window(FaultKind::Stuck, start, 500_000));
+    let (mut sim, _) = walking_then(FaultKind::Stuck, PERIOD_US, 500_000);
     step_until(&mut sim, 10, |s| s.robot().phase().is_safe());
     assert_eq!(
         fault_events(&sim),
@@ -224,9 +226,7 @@ fn a_board_gone_at_power_up_is_a_fault_and_the_boot_completes_once_it_answers() 
 
 #[test]
 fn a_hang_past_the_hardware_watchdog_resets_into_the_safe_state_and_says_why() {
-    let mut sim = walking(FaultPlan::none());
-    let start = sim.now_us() + PERIOD_US;
-    sim.plan_mut().push(window(FaultKind::Hang, start, 200_000));
+    let (mut sim, start) = walking_then(FaultKind::Hang, PERIOD_US, 200_000);
     let events = sim.events().len();
     step_until(&mut sim, 5, |s| s.checks().resets == 1);
     // The watchdog fires 50 ms into the stalled step.
@@ -258,9 +258,7 @@ fn a_hang_past_the_hardware_watchdog_resets_into_the_safe_state_and_says_why() {
 
 #[test]
 fn a_hang_shorter_than_the_watchdog_is_one_late_step_and_no_reset() {
-    let mut sim = walking(FaultPlan::none());
-    let start = sim.now_us() + PERIOD_US;
-    sim.plan_mut().push(window(FaultKind::Hang, start, 30_000));
+    let (mut sim, _) = walking_then(FaultKind::Hang, PERIOD_US, 30_000);
     keep_alive(&mut sim, 20);
     assert_eq!(sim.checks().resets, 0);
     assert_eq!(sim.robot().overruns(), 1);
@@ -373,10 +371,7 @@ fn a_host_that_never_sends_anything_gets_a_robot_standing_ready() {
 
 #[test]
 fn disarm_during_a_bus_failure_is_safe_and_counted() {
-    let mut sim = walking(FaultPlan::none());
-    let start = sim.now_us() + PERIOD_US;
-    sim.plan_mut()
-        .push(window(FaultKind::Timeout, start, 100_000));
+    let (mut sim, _) = walking_then(FaultKind::Timeout, PERIOD_US, 100_000);
     sim.step();
     sim.send(Request::Action(Action::Disarm));
     sim.step();

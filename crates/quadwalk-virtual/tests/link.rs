@@ -136,7 +136,7 @@ fn garbage_on_the_pty_changes_nothing_but_the_rejected_count() {
     let robot = pty();
     let mut host = Client::connect(robot.endpoint());
     let ready = host.wait_ready();
-    let mut rng = Rng(0x0BAD_F00D_0000_0001);
+    let mut rng = Rng::new(0x0BAD_F00D_0000_0001);
     let mut expected_rejections = 0u32;
     let commands = [
         walk(1.0, 0.0),

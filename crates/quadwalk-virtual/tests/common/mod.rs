@@ -212,23 +212,9 @@ pub fn boot_stand() -> Command {
     }
 }
 
-/// A small seeded generator (xorshift64*): the same bytes on every run.
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    pub fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-    pub fn bytes(&mut self, n: usize) -> Vec<u8> {
-        (0..n).map(|_| self.next() as u8).collect()
-    }
-}
+/// The soak's seeded generator: the same bytes on every run.
+#[allow(unused_imports, reason = "each test file uses part of this module")]
+pub use quadwalk_virtual::soak::Rng;
 
 /// Checks that `telemetry` holds every step from its first to its last.
 pub fn assert_contiguous(telemetry: &[Telemetry]) {
