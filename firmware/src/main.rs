@@ -117,15 +117,17 @@ mod app {
         });
         // The step completed: a stalled one never gets here, and the RTWDOG resets the chip.
         watchdog.feed();
-        heartbeat(led, robot.phase(), robot.steps());
+        heartbeat(led, robot.phase(), robot.steps(), watchdog.kind());
         rtic::pend(bsp::Interrupt::USB_OTG1);
     }
 
-    /// Blinks the LED with a half period by phase: 500 ms ready, 100 ms safe, 250 ms booting.
-    fn heartbeat(led: &bsp::board::Led, phase: Phase, steps: u64) {
-        let half_period_ms: u64 = match phase {
-            Phase::Ready => 500,
-            Phase::Fault(_) | Phase::Disarmed => 100,
+    /// Blinks the LED with a half period by phase: 500 ms ready, 100 ms safe, 250 ms booting;
+    /// 1 s ready when the RTWDOG could not be configured and the slower WDOG1 runs instead.
+    fn heartbeat(led: &bsp::board::Led, phase: Phase, steps: u64, watchdog: watchdog::Kind) {
+        let half_period_ms: u64 = match (phase, watchdog) {
+            (Phase::Ready, watchdog::Kind::Rtwdog) => 500,
+            (Phase::Ready, watchdog::Kind::Wdog1) => 1_000,
+            (Phase::Fault(_) | Phase::Disarmed, _) => 100,
             _ => 250,
         };
         let ticks = (half_period_ms * u64::from(config::SETTINGS.control_rate_hz) / 1_000).max(1);

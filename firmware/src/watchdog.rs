@@ -7,6 +7,12 @@
 //! nothing can change or disable it until the next reset. It keeps counting in WAIT mode
 //! (the idle loop's `wfi`) and stops while a debugger halts the core.
 //!
+//! imxrt-rt's start-up code disables the RTWDOG keeping its `CS[UPDATE]` bit as the reset or
+//! the boot ROM left it. If that locked the configuration (the chip does not confirm ours:
+//! `CS[RCS]` stays 0), the watchdog is WDOG1 instead: its shortest timeout, [`WDOG1_TIMEOUT_MS`]
+//! (500 ms), enabled for good (its enable bit is write-once), fed the same way
+//! ([`Watchdog::kind`] says which runs).
+//!
 //! The register access is `unsafe` (as in `i2c.rs`, the only other such module): teensy4-bsp
 //! takes every peripheral instance and drops the RTWDOG's and the SRC's unused, so this module
 //! acquires those two once, at init, and nothing else touches them.
@@ -40,10 +46,28 @@ const CS_FLG: u32 = 1 << 14;
 /// How long to wait for the unlock and the reconfiguration (each takes a few bus clocks).
 const SPIN: u32 = 10_000;
 
-/// The running RTWDOG.
+/// WDOG1's timeout when the RTWDOG cannot be configured (`WCR[WT] = 0`: 0.5 s), milliseconds.
+pub const WDOG1_TIMEOUT_MS: u32 = 500;
+
+/// WDOG1 WCR: WT (timeout (WT + 1) · 0.5 s), WDA and SRS high (no WDOG_B pin, no software
+/// reset), WDE (on, write-once), WDBG (paused under a debugger); WDW = 0: counting in WAIT mode.
+const WDOG1_WCR: u16 =
+    (((WDOG1_TIMEOUT_MS / 500 - 1) as u16) << 8) | (1 << 5) | (1 << 4) | (1 << 2) | (1 << 1);
+
+/// Which hardware watchdog runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// The RTWDOG, [`TIMEOUT_MS`].
+    Rtwdog,
+    /// WDOG1, [`WDOG1_TIMEOUT_MS`]: the RTWDOG's configuration was locked.
+    Wdog1,
+}
+
+/// The running watchdog.
 pub struct Watchdog {
     rtwdog: ral::rtwdog::RTWDOG,
-    armed: bool,
+    wdog1: ral::wdog::WDOG1,
+    kind: Kind,
 }
 
 impl Watchdog {
@@ -68,18 +92,35 @@ impl Watchdog {
             );
             unlocked && spin_until(|| ral::read_reg!(ral::rtwdog, rtwdog, CS) & CS_RCS != 0)
         });
-        Watchdog { rtwdog, armed }
+        // SAFETY: as for the RTWDOG: the BSP dropped its WDOG1 instance, this is the only one.
+        let wdog1 = unsafe { ral::wdog::WDOG1::instance() };
+        let kind = if armed {
+            Kind::Rtwdog
+        } else {
+            ral::write_reg!(ral::wdog, wdog1, WCR, WDOG1_WCR);
+            Kind::Wdog1
+        };
+        Watchdog {
+            rtwdog,
+            wdog1,
+            kind,
+        }
     }
 
-    /// True when the chip confirmed the configuration (`CS[RCS]`). False when an earlier
-    /// configuration had locked it (the boot ROM leaves it updatable; see the README).
-    pub fn is_armed(&self) -> bool {
-        self.armed
+    /// Which watchdog runs.
+    pub fn kind(&self) -> Kind {
+        self.kind
     }
 
     /// Restarts the count: the control task calls it after each completed step.
     pub fn feed(&mut self) {
-        ral::write_reg!(ral::rtwdog, self.rtwdog, CNT, REFRESH);
+        match self.kind {
+            Kind::Rtwdog => ral::write_reg!(ral::rtwdog, self.rtwdog, CNT, REFRESH),
+            Kind::Wdog1 => {
+                ral::write_reg!(ral::wdog, self.wdog1, WSR, 0x5555);
+                ral::write_reg!(ral::wdog, self.wdog1, WSR, 0xAAAA);
+            }
+        }
     }
 }
 
