@@ -245,7 +245,11 @@ fn main() -> ! {
     hprintln!("stack_bytes={}", entry.saturating_sub(lowest));
     hprintln!("stack_bytes_from_main={}", base - lowest);
     hprintln!("painted_bytes={}", PAINTED);
-    debug::exit(if ok { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });
+    debug::exit(if ok {
+        debug::EXIT_SUCCESS
+    } else {
+        debug::EXIT_FAILURE
+    });
     loop {
         cortex_m::asm::bkpt();
     }
