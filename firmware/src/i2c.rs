@@ -51,26 +51,6 @@ impl i2c::Error for I2cFault {
     }
 }
 
-/// The classification of an LPI2C status with an error flag; `sda_low` says what the SDA pad
-/// reads now.
-pub fn classify(status: ControllerStatus, sda_low: bool) -> BusError {
-    if status.contains(ControllerStatus::PIN_LOW_TIMEOUT) {
-        if sda_low {
-            BusError::StuckBus
-        } else {
-            BusError::Timeout
-        }
-    } else if status.contains(ControllerStatus::NACK_DETECTED) {
-        BusError::Nack
-    } else if status.contains(ControllerStatus::ARBITRATION_LOST) {
-        BusError::ArbitrationLoss
-    } else if status.intersects(ControllerStatus::FIFO_ERROR | ControllerStatus::BUS_BUSY) {
-        BusError::Bus
-    } else {
-        BusError::Other
-    }
-}
-
 /// LPI2C1 with bounded transfers (see the module docs).
 pub struct BoundedI2c {
     lpi2c: Lpi2c,
@@ -99,7 +79,8 @@ impl BoundedI2c {
     /// After a failure: frees a stuck bus, clears the FIFOs and the flags.
     fn fail(&mut self, status: ControllerStatus) -> I2cFault {
         let sda_low = Pad::SDA.is_low_now();
-        let error = classify(status, sda_low);
+        // The MSR bits (host-tested: quadwalk_robot::rt1062::lpi2c_error).
+        let error = rt1062::lpi2c_error(status.bits(), sda_low);
         if status.contains(ControllerStatus::PIN_LOW_TIMEOUT) {
             self.recover();
         }

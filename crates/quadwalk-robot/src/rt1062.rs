@@ -3,7 +3,7 @@
 //! Register layouts: *i.MX RT1060 Reference Manual* rev. 3, chapters SRC (SRSR), RTWDOG and
 //! LPI2C (MCFGR1, MCFGR3).
 
-use quadwalk_link::ResetReason;
+use quadwalk_link::{BusError, ResetReason};
 
 /// `SRC_SRSR` bits (write 1 to clear; they accumulate until cleared).
 pub mod srsr {
@@ -90,6 +90,41 @@ pub const fn lpi2c_pin_low(timeout_us: u32, clock_hz: u32, prescale: u32) -> u32
     }
 }
 
+/// LPI2C `MSR` error flags.
+pub mod msr {
+    /// NACK detected.
+    pub const NDF: u32 = 1 << 10;
+    /// Arbitration lost.
+    pub const ALF: u32 = 1 << 11;
+    /// FIFO error.
+    pub const FEF: u32 = 1 << 12;
+    /// Pin-low timeout.
+    pub const PLTF: u32 = 1 << 13;
+    /// Bus busy.
+    pub const BBF: u32 = 1 << 25;
+}
+
+/// The [`BusError`] of a failed LPI2C transfer from its `MSR` bits; `sda_low` is what the SDA
+/// pad reads after the failure. The pin-low timeout comes first (the other flags may follow
+/// from it): a stuck bus when SDA is still low, else a timeout (SCL held).
+pub const fn lpi2c_error(msr_bits: u32, sda_low: bool) -> BusError {
+    if msr_bits & msr::PLTF != 0 {
+        if sda_low {
+            BusError::StuckBus
+        } else {
+            BusError::Timeout
+        }
+    } else if msr_bits & msr::NDF != 0 {
+        BusError::Nack
+    } else if msr_bits & msr::ALF != 0 {
+        BusError::ArbitrationLoss
+    } else if msr_bits & (msr::FEF | msr::BBF) != 0 {
+        BusError::Bus
+    } else {
+        BusError::Other
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -114,6 +149,17 @@ mod tests {
         assert_eq!(reset_reason(srsr::USER), ResetReason::Pin);
         assert_eq!(reset_reason(srsr::CSU), ResetReason::Unknown);
         assert_eq!(reset_reason(0), ResetReason::Unknown);
+    }
+
+    #[test]
+    fn lpi2c_flags_classify_with_the_pin_low_timeout_first() {
+        assert_eq!(lpi2c_error(msr::PLTF | msr::NDF, true), BusError::StuckBus);
+        assert_eq!(lpi2c_error(msr::PLTF | msr::ALF, false), BusError::Timeout);
+        assert_eq!(lpi2c_error(msr::NDF | msr::BBF, false), BusError::Nack);
+        assert_eq!(lpi2c_error(msr::ALF, true), BusError::ArbitrationLoss);
+        assert_eq!(lpi2c_error(msr::FEF, false), BusError::Bus);
+        assert_eq!(lpi2c_error(msr::BBF, false), BusError::Bus);
+        assert_eq!(lpi2c_error(0, false), BusError::Other);
     }
 
     #[test]

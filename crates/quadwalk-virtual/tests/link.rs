@@ -352,3 +352,46 @@ fn an_injected_bus_fault_reaches_the_host_in_real_time_and_arm_recovers_once_it_
     });
     assert!(robot.stop().unwrap().bus.outputs_enabled);
 }
+
+#[test]
+fn an_injected_hang_resets_the_virtual_robot_into_the_safe_state_with_its_reason() {
+    let robot = VirtualRobot::spawn(Options {
+        robot: CONFIG,
+        settings: SETTINGS,
+        transport: Transport::Pty { link: None },
+        faults: quadwalk_virtual::FaultPlan::new(vec!["hang@2.5+0.2".parse().unwrap()]),
+    })
+    .unwrap();
+    let mut host = Client::connect(robot.endpoint());
+    host.wait_ready();
+    host.wait_for(PATIENCE, |r| {
+        matches!(
+            r,
+            Report::Event {
+                step: 1,
+                event: Event::Boot(quadwalk_link::ResetReason::Watchdog),
+            }
+        )
+    });
+    host.wait_for(PATIENCE, |r| {
+        matches!(r, Report::Telemetry(t) if t.phase == Phase::Disarmed
+            && t.reset == quadwalk_link::ResetReason::Watchdog)
+    });
+    let status = robot.status();
+    assert!(!status.bus.outputs_enabled, "OE high after the reset");
+    assert_eq!(status.reset, quadwalk_link::ResetReason::Watchdog);
+    // Disarmed until the host arms it; then the whole boot.
+    std::thread::sleep(Duration::from_millis(300));
+    let seq = host.send(Request::Action(quadwalk_link::Action::Arm));
+    assert!(matches!(host.answer(seq), Report::Ack { .. }));
+    host.wait_for(PATIENCE, |r| {
+        matches!(
+            r,
+            Report::Event {
+                event: Event::Ready,
+                ..
+            }
+        )
+    });
+    robot.stop().unwrap();
+}
