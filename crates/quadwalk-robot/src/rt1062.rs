@@ -90,39 +90,35 @@ pub const fn lpi2c_pin_low(timeout_us: u32, clock_hz: u32, prescale: u32) -> u32
     }
 }
 
-/// LPI2C `MSR` error flags.
-pub mod msr {
-    /// NACK detected.
-    pub const NDF: u32 = 1 << 10;
-    /// Arbitration lost.
-    pub const ALF: u32 = 1 << 11;
-    /// FIFO error.
-    pub const FEF: u32 = 1 << 12;
-    /// Pin-low timeout.
-    pub const PLTF: u32 = 1 << 13;
-    /// Bus busy.
-    pub const BBF: u32 = 1 << 25;
-}
+/// LPI2C `MSR` error flags, by bit: NACK detected (10), arbitration lost (11), FIFO error (12),
+/// pin-low timeout (13), bus busy (25).
+pub const MSR_ERRORS: [(u32, BusError); 4] = [
+    (10, BusError::Nack),
+    (11, BusError::ArbitrationLoss),
+    (12, BusError::Bus),
+    (25, BusError::Bus),
+];
+
+/// The `MSR` pin-low timeout flag's bit.
+pub const MSR_PIN_LOW: u32 = 13;
 
 /// The [`BusError`] of a failed LPI2C transfer from its `MSR` bits; `sda_low` is what the SDA
 /// pad reads after the failure. The pin-low timeout comes first (the other flags may follow
-/// from it): a stuck bus when SDA is still low, else a timeout (SCL held).
-pub const fn lpi2c_error(msr_bits: u32, sda_low: bool) -> BusError {
-    if msr_bits & msr::PLTF != 0 {
-        if sda_low {
+/// from it): a stuck bus when SDA is still low, else a timeout (SCL held); then the flags in
+/// [`MSR_ERRORS`]' order.
+pub fn lpi2c_error(msr_bits: u32, sda_low: bool) -> BusError {
+    let set = |bit: u32| msr_bits & (1 << bit) != 0;
+    if set(MSR_PIN_LOW) {
+        return if sda_low {
             BusError::StuckBus
         } else {
             BusError::Timeout
-        }
-    } else if msr_bits & msr::NDF != 0 {
-        BusError::Nack
-    } else if msr_bits & msr::ALF != 0 {
-        BusError::ArbitrationLoss
-    } else if msr_bits & (msr::FEF | msr::BBF) != 0 {
-        BusError::Bus
-    } else {
-        BusError::Other
+        };
     }
+    MSR_ERRORS
+        .iter()
+        .find(|(bit, _)| set(*bit))
+        .map_or(BusError::Other, |(_, error)| *error)
 }
 
 #[cfg(test)]
@@ -153,12 +149,15 @@ mod tests {
 
     #[test]
     fn lpi2c_flags_classify_with_the_pin_low_timeout_first() {
-        assert_eq!(lpi2c_error(msr::PLTF | msr::NDF, true), BusError::StuckBus);
-        assert_eq!(lpi2c_error(msr::PLTF | msr::ALF, false), BusError::Timeout);
-        assert_eq!(lpi2c_error(msr::NDF | msr::BBF, false), BusError::Nack);
-        assert_eq!(lpi2c_error(msr::ALF, true), BusError::ArbitrationLoss);
-        assert_eq!(lpi2c_error(msr::FEF, false), BusError::Bus);
-        assert_eq!(lpi2c_error(msr::BBF, false), BusError::Bus);
+        // The bits as imxrt-hal's ControllerStatus names them.
+        let (nack, arbitration, fifo, pin_low, busy) =
+            (1 << 10, 1 << 11, 1 << 12, 1 << 13, 1 << 25);
+        assert_eq!(lpi2c_error(pin_low | nack, true), BusError::StuckBus);
+        assert_eq!(lpi2c_error(pin_low | arbitration, false), BusError::Timeout);
+        assert_eq!(lpi2c_error(nack | busy, false), BusError::Nack);
+        assert_eq!(lpi2c_error(arbitration, true), BusError::ArbitrationLoss);
+        assert_eq!(lpi2c_error(fifo, false), BusError::Bus);
+        assert_eq!(lpi2c_error(busy, false), BusError::Bus);
         assert_eq!(lpi2c_error(0, false), BusError::Other);
     }
 

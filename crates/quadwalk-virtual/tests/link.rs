@@ -305,17 +305,39 @@ fn a_link_path_that_is_a_file_is_refused_and_left_alone() {
     ));
 }
 
-#[test]
-fn an_injected_bus_fault_reaches_the_host_in_real_time_and_arm_recovers_once_it_clears() {
+/// A virtual robot on a pty with one injected bus fault (`KIND@START+DURATION`), and a host
+/// that saw it ready.
+fn ready_with_fault(fault: &str) -> (VirtualRobot, Client) {
     let robot = VirtualRobot::spawn(Options {
         robot: CONFIG,
         settings: SETTINGS,
         transport: Transport::Pty { link: None },
-        faults: quadwalk_virtual::FaultPlan::new(vec!["nack@2.5+1".parse().unwrap()]),
+        faults: quadwalk_virtual::FaultPlan::new(vec![fault.parse().unwrap()]),
     })
     .unwrap();
     let mut host = Client::connect(robot.endpoint());
     host.wait_ready();
+    (robot, host)
+}
+
+/// Arms the robot and waits for the boot to reach ready.
+fn arm_until_ready(host: &mut Client) {
+    let seq = host.send(Request::Action(quadwalk_link::Action::Arm));
+    assert!(matches!(host.answer(seq), Report::Ack { .. }));
+    host.wait_for(PATIENCE, |r| {
+        matches!(
+            r,
+            Report::Event {
+                event: Event::Ready,
+                ..
+            }
+        )
+    });
+}
+
+#[test]
+fn an_injected_bus_fault_reaches_the_host_in_real_time_and_arm_recovers_once_it_clears() {
+    let (robot, mut host) = ready_with_fault("nack@2.5+1");
     let report = host.wait_for(PATIENCE, |r| {
         matches!(
             r,
@@ -339,31 +361,13 @@ fn an_injected_bus_fault_reaches_the_host_in_real_time_and_arm_recovers_once_it_
     assert_eq!(status.reset, quadwalk_link::ResetReason::PowerOn);
     // After the window: Arm boots it again.
     std::thread::sleep(Duration::from_millis(1_200));
-    let seq = host.send(Request::Action(quadwalk_link::Action::Arm));
-    assert!(matches!(host.answer(seq), Report::Ack { .. }));
-    host.wait_for(PATIENCE, |r| {
-        matches!(
-            r,
-            Report::Event {
-                event: Event::Ready,
-                ..
-            }
-        )
-    });
+    arm_until_ready(&mut host);
     assert!(robot.stop().unwrap().bus.outputs_enabled);
 }
 
 #[test]
 fn an_injected_hang_resets_the_virtual_robot_into_the_safe_state_with_its_reason() {
-    let robot = VirtualRobot::spawn(Options {
-        robot: CONFIG,
-        settings: SETTINGS,
-        transport: Transport::Pty { link: None },
-        faults: quadwalk_virtual::FaultPlan::new(vec!["hang@2.5+0.2".parse().unwrap()]),
-    })
-    .unwrap();
-    let mut host = Client::connect(robot.endpoint());
-    host.wait_ready();
+    let (robot, mut host) = ready_with_fault("hang@2.5+0.2");
     host.wait_for(PATIENCE, |r| {
         matches!(
             r,
@@ -382,16 +386,6 @@ fn an_injected_hang_resets_the_virtual_robot_into_the_safe_state_with_its_reason
     assert_eq!(status.reset, quadwalk_link::ResetReason::Watchdog);
     // Disarmed until the host arms it; then the whole boot.
     std::thread::sleep(Duration::from_millis(300));
-    let seq = host.send(Request::Action(quadwalk_link::Action::Arm));
-    assert!(matches!(host.answer(seq), Report::Ack { .. }));
-    host.wait_for(PATIENCE, |r| {
-        matches!(
-            r,
-            Report::Event {
-                event: Event::Ready,
-                ..
-            }
-        )
-    });
+    arm_until_ready(&mut host);
     robot.stop().unwrap();
 }
