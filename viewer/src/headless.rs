@@ -94,19 +94,13 @@ pub fn run(run: &HeadlessRun<'_>) -> Result<Summary, crate::Error> {
     if let Some((path, size)) = &run.screenshot {
         let log_line = format!("wrote {}", run.mcap.display());
         let source = format!("script {}", run.script_name);
-        let info = HudInfo {
-            out: &out,
-            time_s: sim.time_s(),
-            rate_hz: run.rate_hz,
-            fps: 0.0,
-            log: &log_line,
-            source: &source,
-            gpu: "offscreen",
-            history: &history,
-            mode: None,
-            loggable: false,
-            keys: crate::ui::input::KEY_HELP,
-        };
+        let info = HudInfo::offscreen(
+            &out,
+            &history,
+            (sim.time_s(), run.rate_hz),
+            &source,
+            &log_line,
+        );
         let hud = if run.no_hud { None } else { Some(&info) };
         still::screenshot(path, *size, &out, &trails, hud)?;
     }
@@ -166,19 +160,7 @@ pub fn bench(
         });
         let out = *sim.last();
         history.push(sim.time_s(), &out);
-        let info = HudInfo {
-            out: &out,
-            time_s: sim.time_s(),
-            rate_hz,
-            fps: 0.0,
-            log: "off",
-            source: "bench",
-            gpu: "offscreen",
-            history: &history,
-            mode: None,
-            loggable: false,
-            keys: crate::ui::input::KEY_HELP,
-        };
+        let info = HudInfo::offscreen(&out, &history, (sim.time_s(), rate_hz), "bench", "off");
         let camera = still::camera_for(&out);
         let refresh = frame % hud_every.max(1) == 0;
         r.render_with(

@@ -81,18 +81,18 @@ impl TickLog {
         })
     }
 
-    /// Records `out`, the tick that ran on `command`, at `time_ns`.
+    /// Records `tick`, which ran on `command`, at `at_ns` (the log's clock, nanoseconds).
     pub fn record(
         &mut self,
-        time_ns: u64,
+        at_ns: u64,
         command: &Command,
-        out: &TickOutput,
+        tick: &TickOutput,
     ) -> Result<(), Error> {
         if self.last_command != Some(*command) {
-            self.recorder.record_command(time_ns, command)?;
+            self.recorder.record_command(at_ns, command)?;
             self.last_command = Some(*command);
         }
-        Ok(self.recorder.record_tick(time_ns, out)?)
+        Ok(self.recorder.record_tick(at_ns, tick)?)
     }
 
     /// The file.

@@ -128,19 +128,7 @@ fn the_hud_renders_offscreen_and_leaves_the_robot_visible() {
     let mut history = History::new(5.0);
     history.push(0.0, &out);
     history.push(1.0, &out);
-    let info = HudInfo {
-        out: &out,
-        time_s: 2.0,
-        rate_hz: 100,
-        fps: 0.0,
-        log: "off",
-        source: "test",
-        gpu: "offscreen",
-        history: &history,
-        mode: Some("walk"),
-        loggable: true,
-        keys: quadwalk_viewer::ui::input::KEY_HELP,
-    };
+    let info = HudInfo::offscreen(&out, &history, (2.0, 100), "test", "off");
     let mut r = StillRenderer::new(1280, 720).unwrap();
     let camera = still::camera_for(&out);
     r.render(&out, &Trails::new(1), &camera, Some(&info));

@@ -75,6 +75,30 @@ fn start_xvfb() -> (Reaper, String) {
     (Reaper(xvfb), display)
 }
 
+/// What a live-mode window test runs on: a virtual robot, an X display, a folder.
+struct Live {
+    robot: quadwalk_virtual::VirtualRobot,
+    /// The robot's port, for `--serial`.
+    port: String,
+    display: String,
+    dir: tempfile::TempDir,
+    _xvfb: Reaper,
+}
+
+fn live() -> Live {
+    let robot =
+        quadwalk_virtual::VirtualRobot::spawn(quadwalk_virtual::Options::default()).unwrap();
+    let port = robot.endpoint().port_name();
+    let (xvfb, display) = start_xvfb();
+    Live {
+        robot,
+        port,
+        display,
+        dir: tempfile::tempdir().unwrap(),
+        _xvfb: xvfb,
+    }
+}
+
 /// The viewer's window under Xvfb, driven by xdotool.
 struct Window {
     viewer: Reaper,
@@ -208,26 +232,17 @@ impl Window {
     }
 
     /// Moves the pointer to `(x, y)`, waits until the HUD has drawn at least twice (so the
-    /// click comes with no motion around it), then clicks the left button. (Through XTEST,
-    /// not `--window`: winit reads the pointer through XInput2, which ignores the core events
-    /// that `xdotool --window` sends.)
-    fn click_at(&self, (x, y): (i32, i32)) {
-        let (x, y) = (x.to_string(), y.to_string());
-        self.xdotool(&["mousemove", "--window", &self.id, &x, &y]);
-        std::thread::sleep(Duration::from_millis(400));
-        self.xdotool(&["click", "1"]);
-        std::thread::sleep(Duration::from_millis(400));
-    }
-
-    /// Presses the left button at `(x, y)` for a fifth of a second, as a hand clicks on a
-    /// slider's track. (A click of no duration, press and release in one HUD pass, does not
-    /// move an egui slider.)
-    fn press_at(&self, (x, y): (i32, i32)) {
+    /// click comes with no motion around it), then presses the left button and releases it
+    /// after `hold`: none is a click as `xdotool click` makes it, press and release together
+    /// (which does not move an egui slider: a hand's click on a slider's track lasts a fifth
+    /// of a second). Through XTEST, not `--window`: winit reads the pointer through XInput2,
+    /// which ignores the core events that `xdotool --window` sends.
+    fn click_at(&self, (x, y): (i32, i32), hold: Duration) {
         let (x, y) = (x.to_string(), y.to_string());
         self.xdotool(&["mousemove", "--window", &self.id, &x, &y]);
         std::thread::sleep(Duration::from_millis(400));
         self.xdotool(&["mousedown", "1"]);
-        std::thread::sleep(Duration::from_millis(200));
+        std::thread::sleep(hold);
         self.xdotool(&["mouseup", "1"]);
         std::thread::sleep(Duration::from_millis(400));
     }
@@ -235,7 +250,7 @@ impl Window {
     /// Clicks the middle of the widget named `name`, first scrolling the HUD's panel (mouse
     /// wheel) until it is in the window.
     fn click(&self, name: &str) {
-        self.click_at(self.reveal(name).center());
+        self.click_at(self.reveal(name).center(), Duration::ZERO);
     }
 
     /// The widget named `name`, once the HUD's panel has scrolled it into the window.
@@ -326,11 +341,13 @@ fn keys_steer_the_window_and_the_log_shows_the_body_walking_forward() {
 #[test]
 #[ignore = "needs Xvfb, xdotool and a Vulkan driver: `cargo xtask test` runs it"]
 fn keys_steer_the_virtual_robot_and_the_log_shows_what_the_robot_did() {
-    let robot =
-        quadwalk_virtual::VirtualRobot::spawn(quadwalk_virtual::Options::default()).unwrap();
-    let port = robot.endpoint().port_name();
-    let (_xvfb, display) = start_xvfb();
-    let dir = tempfile::tempdir().unwrap();
+    let Live {
+        robot,
+        port,
+        display,
+        dir,
+        _xvfb,
+    } = live();
     let log = hold_w_then_quit(
         &display,
         &["--serial", &port],
@@ -398,10 +415,13 @@ fn tab_never_takes_the_keyboard_from_the_robot() {
 #[ignore = "needs Xvfb, xdotool and a Vulkan driver: `cargo xtask test` runs it"]
 fn clicks_without_pointer_motion_calibrate_a_servo_and_save_it() {
     use quadwalk_core::{Joint, LegId};
-    let robot =
-        quadwalk_virtual::VirtualRobot::spawn(quadwalk_virtual::Options::default()).unwrap();
-    let port = robot.endpoint().port_name();
-    let dir = tempfile::tempdir().unwrap();
+    let Live {
+        robot,
+        port,
+        display,
+        dir,
+        _xvfb,
+    } = live();
     let files = dir.path().join("robot");
     std::fs::create_dir(&files).unwrap();
     let toml = files.join(quadwalk_model::CALIBRATION_FILE);
@@ -411,7 +431,6 @@ fn clicks_without_pointer_motion_calibrate_a_servo_and_save_it() {
         quadwalk_model::DEFAULT_URDF,
     )
     .unwrap();
-    let (_xvfb, display) = start_xvfb();
     let log = dir.path().join("calibrate.mcap");
     let robot_dir = files.display().to_string();
     let window = Window::open(
@@ -429,7 +448,10 @@ fn clicks_without_pointer_motion_calibrate_a_servo_and_save_it() {
         .find(|w| w.role == "Slider" && w.rect[1] < label.rect[3] && label.rect[1] < w.rect[3])
         .expect("the servo slider beside its label");
     let [x0, y0, x1, y1] = slider.rect;
-    window.press_at(((x0 + (x1 - x0) * 0.25) as i32, ((y0 + y1) / 2.0) as i32));
+    window.click_at(
+        ((x0 + (x1 - x0) * 0.25) as i32, ((y0 + y1) / 2.0) as i32),
+        Duration::from_millis(200),
+    );
     window.click("move this servo");
     window.click("= home");
     window.click("save");
@@ -460,11 +482,13 @@ fn clicks_without_pointer_motion_calibrate_a_servo_and_save_it() {
 #[test]
 #[ignore = "needs Xvfb, xdotool and a Vulkan driver: `cargo xtask test` runs it"]
 fn the_hud_is_readable_at_1280x720() {
-    let robot =
-        quadwalk_virtual::VirtualRobot::spawn(quadwalk_virtual::Options::default()).unwrap();
-    let port = robot.endpoint().port_name();
-    let (_xvfb, display) = start_xvfb();
-    let dir = tempfile::tempdir().unwrap();
+    let Live {
+        robot,
+        port,
+        display,
+        dir,
+        _xvfb,
+    } = live();
     let log = dir.path().join("hud.mcap");
     let window = Window::open(&display, &["--serial", &port], &log, [1280, 720]);
     window.key_down("w");

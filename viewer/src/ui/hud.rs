@@ -44,6 +44,33 @@ pub struct HudInfo<'a> {
     pub keys: &'a [(&'a str, &'a str)],
 }
 
+impl<'a> HudInfo<'a> {
+    /// What an offscreen frame's HUD shows (a screenshot, a benchmark): `out` at `time_s` of a
+    /// run of `source` at `rate_hz`, its plots from `history` and its `log` line; nothing to
+    /// steer or log, no frame rate, the live keys' help.
+    pub fn offscreen(
+        out: &'a TickOutput,
+        history: &'a History,
+        (time_s, rate_hz): (f64, u32),
+        source: &'a str,
+        log: &'a str,
+    ) -> HudInfo<'a> {
+        HudInfo {
+            out,
+            time_s,
+            rate_hz,
+            fps: 0.0,
+            log,
+            source,
+            gpu: "offscreen",
+            history,
+            mode: None,
+            loggable: false,
+            keys: crate::ui::input::KEY_HELP,
+        }
+    }
+}
+
 /// The source's part of the panel, drawn between the status and the joint angles.
 pub type Panel<'a> = dyn FnMut(&mut egui::Ui) + 'a;
 
@@ -454,19 +481,7 @@ mod tests {
         let out = body.tick(0.01, &Command::STAND);
         let mut history = History::new(5.0);
         history.push(0.01, &out);
-        let info = HudInfo {
-            out: &out,
-            time_s: 0.01,
-            rate_hz: 100,
-            fps: 60.0,
-            log: "off",
-            source: "test",
-            gpu: "none",
-            history: &history,
-            mode: Some("walk"),
-            loggable: true,
-            keys: crate::ui::input::KEY_HELP,
-        };
+        let info = HudInfo::offscreen(&out, &history, (0.01, 100), "test", "off");
         let ctx = egui::Context::default();
         let mut controls = Controls::default();
         let mut last = None;

@@ -28,7 +28,8 @@ pub struct RemoteSummary {
     pub first_step: u64,
     /// Wall time, seconds.
     pub wall_s: f64,
-    /// Telemetry steps lost on the link since it was synchronised ([`Health::lost_steps`]).
+    /// Telemetry steps lost on the link since it was synchronised
+    /// ([`Health::lost_steps`](crate::sources::link::Health::lost_steps)).
     pub lost_steps: u64,
 }
 
