@@ -341,23 +341,17 @@ fn keys_steer_the_window_and_the_log_shows_the_body_walking_forward() {
 #[test]
 #[ignore = "needs Xvfb, xdotool and a Vulkan driver: `cargo xtask test` runs it"]
 fn keys_steer_the_virtual_robot_and_the_log_shows_what_the_robot_did() {
-    let Live {
-        robot,
-        port,
-        display,
-        dir,
-        _xvfb,
-    } = live();
+    let live = live();
     let log = hold_w_then_quit(
-        &display,
-        &["--serial", &port],
-        &dir.path().join("robot.mcap"),
+        &live.display,
+        &["--serial", &live.port],
+        &live.dir.path().join("robot.mcap"),
     );
     check_walked_forward(&log);
     // The robot walked (its own odometry, which the log holds) and stood again after Esc
     // (the window sends a stand command as it closes; the last steps take under a second).
     std::thread::sleep(Duration::from_millis(1500));
-    let status = robot.stop().unwrap();
+    let status = live.robot.stop().unwrap();
     assert_eq!(status.rejected_frames, 0);
     assert_eq!(status.tick.state, quadwalk_core::BodyState::Standing);
     let x = status.tick.world_from_body.translation.vector.x;
@@ -415,14 +409,8 @@ fn tab_never_takes_the_keyboard_from_the_robot() {
 #[ignore = "needs Xvfb, xdotool and a Vulkan driver: `cargo xtask test` runs it"]
 fn clicks_without_pointer_motion_calibrate_a_servo_and_save_it() {
     use quadwalk_core::{Joint, LegId};
-    let Live {
-        robot,
-        port,
-        display,
-        dir,
-        _xvfb,
-    } = live();
-    let files = dir.path().join("robot");
+    let live = live();
+    let files = live.dir.path().join("robot");
     std::fs::create_dir(&files).unwrap();
     let toml = files.join(quadwalk_model::CALIBRATION_FILE);
     std::fs::write(&toml, quadwalk_model::DEFAULT_CALIBRATION).unwrap();
@@ -431,11 +419,11 @@ fn clicks_without_pointer_motion_calibrate_a_servo_and_save_it() {
         quadwalk_model::DEFAULT_URDF,
     )
     .unwrap();
-    let log = dir.path().join("calibrate.mcap");
+    let log = live.dir.path().join("calibrate.mcap");
     let robot_dir = files.display().to_string();
     let window = Window::open(
-        &display,
-        &["--serial", &port, "--robot", &robot_dir],
+        &live.display,
+        &["--serial", &live.port, "--robot", &robot_dir],
         &log,
         [1280, 720],
     );
@@ -461,7 +449,7 @@ fn clicks_without_pointer_motion_calibrate_a_servo_and_save_it() {
         std::thread::sleep(Duration::from_millis(100));
     }
     let _ = window.quit(&log);
-    let status = robot.stop().unwrap();
+    let status = live.robot.stop().unwrap();
 
     let saved = quadwalk_model::Robot::load(&files).unwrap();
     let before = quadwalk_core::RobotConfig::SEED.servos[LegId::LeftFront.index()];
@@ -482,15 +470,9 @@ fn clicks_without_pointer_motion_calibrate_a_servo_and_save_it() {
 #[test]
 #[ignore = "needs Xvfb, xdotool and a Vulkan driver: `cargo xtask test` runs it"]
 fn the_hud_is_readable_at_1280x720() {
-    let Live {
-        robot,
-        port,
-        display,
-        dir,
-        _xvfb,
-    } = live();
-    let log = dir.path().join("hud.mcap");
-    let window = Window::open(&display, &["--serial", &port], &log, [1280, 720]);
+    let live = live();
+    let log = live.dir.path().join("hud.mcap");
+    let window = Window::open(&live.display, &["--serial", &live.port], &log, [1280, 720]);
     window.key_down("w");
     std::thread::sleep(Duration::from_secs(2));
     window.key_up("w");
@@ -504,7 +486,7 @@ fn the_hud_is_readable_at_1280x720() {
             .status();
     }
     let _ = window.quit(&log);
-    robot.stop().unwrap();
+    live.robot.stop().unwrap();
 
     let names: Vec<&str> = widgets.iter().map(|w| w.name.as_str()).collect();
     // The left panel is PANEL_WIDTH points wide (1 pixel per point under Xvfb): nothing in it
