@@ -1124,9 +1124,11 @@ fn walking_deg(config: &RobotConfig, angles: &[JointAngles; 4]) -> [[f32; 3]; 4]
     LegId::ALL.map(|leg| {
         Joint::ALL.map(|joint| {
             let servo = config.servo(leg, joint);
-            servo
-                .degrees_from_angle(angles[leg.index()].get(joint))
-                .clamp(servo.min_deg, servo.max_deg)
+            crate::fpu::clamp(
+                servo.degrees_from_angle(angles[leg.index()].get(joint)),
+                servo.min_deg,
+                servo.max_deg,
+            )
         })
     })
 }

@@ -4,8 +4,26 @@
 //! AArch64 and wasm), and a `no_std` crate on stable Rust has no other way to reach `VSQRT.F32`.
 //! IEEE 754 requires the square root to be correctly rounded, so `VSQRT.F32` on the Cortex-M7
 //! and `sqrtss` (through libm) on x86-64 return the same bits: the Cortex-M7 harness checks it.
+//!
+//! Also [`clamp`]: `f32::clamp` asserts `min <= max` at run time, which leaves a panic branch
+//! on the control path wherever the bounds are not constants.
 
 use nalgebra::Vector2;
+
+/// `x` limited to `[lo, hi]`: `f32::clamp` without its assertion, the same two comparisons in
+/// the same order, so the same bits whenever `lo <= hi` (a validated configuration's limits, a
+/// slew step), and no panic branch when they are not.
+#[inline]
+pub(crate) fn clamp(x: f32, lo: f32, hi: f32) -> f32 {
+    let mut x = x;
+    if x < lo {
+        x = lo;
+    }
+    if x > hi {
+        x = hi;
+    }
+    x
+}
 
 /// √x, correctly rounded.
 #[inline]
@@ -62,6 +80,37 @@ mod tests {
         }
         assert!(sqrtf(-1.0).is_nan());
         assert_eq!(norm(&Vector2::new(3.0, 4.0)), 5.0);
+    }
+
+    #[test]
+    fn clamp_gives_the_bits_of_f32_clamp() {
+        let values = [
+            f32::NEG_INFINITY,
+            -270.0,
+            -1.5,
+            -0.0,
+            0.0,
+            1e-30,
+            0.7,
+            135.0,
+            270.0,
+            f32::INFINITY,
+            f32::NAN,
+        ];
+        for lo in values.iter().copied().filter(|v| !v.is_nan()) {
+            for hi in values.iter().copied().filter(|v| *v >= lo) {
+                for x in values {
+                    assert_eq!(
+                        clamp(x, lo, hi).to_bits(),
+                        x.clamp(lo, hi).to_bits(),
+                        "clamp({x}, {lo}, {hi})"
+                    );
+                }
+            }
+        }
+        // Where f32::clamp would panic, it answers.
+        assert_eq!(clamp(5.0, 1.0, -1.0), -1.0);
+        assert_eq!(clamp(0.5, f32::NAN, 1.0), 0.5);
     }
 
     /// √x rounded once from the exact f64 root (f64 has more than twice f32's precision, so

@@ -248,7 +248,7 @@ impl ServoCalibration {
 
     /// The command for limited servo degrees: offset, range and pulse.
     fn output(&self, limited: f32, clamp: Clamp, angle_rad: f32) -> JointCommand {
-        let sent = (limited + self.offset_deg).clamp(0.0, self.range_deg);
+        let sent = crate::fpu::clamp(limited + self.offset_deg, 0.0, self.range_deg);
         JointCommand {
             channel: self.channel,
             angle_rad,

@@ -147,7 +147,7 @@ impl Steering {
     pub fn slew_toward(&mut self, target: &Steering, dt: f32, max_speed_mps: f32) {
         let step = target.slew_per_s * dt;
         let toward = |now: &mut f32, goal: f32, step: f32| {
-            *now += (goal - *now).clamp(-step, step);
+            *now += crate::fpu::clamp(goal - *now, -step, step);
         };
         toward(&mut self.forward, target.forward, step);
         toward(&mut self.left, target.left, step);
