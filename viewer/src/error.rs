@@ -213,7 +213,7 @@ pub enum RobotError {
     },
     /// The link went down.
     #[error("the link went down: {0}")]
-    LinkDown(String),
+    LinkDown(crate::sources::link::LinkError),
 }
 
 impl RobotError {

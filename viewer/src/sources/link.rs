@@ -69,11 +69,55 @@ pub enum LinkEvent {
     Connected,
     /// The port closed or could not be opened; the thread retries every
     /// [`RECONNECT_INTERVAL`].
-    Disconnected(String),
+    Disconnected(LinkError),
     /// A frame from the robot.
     Report(Report),
     /// A frame that did not decode (corrupted on the way, or another protocol version).
     Rejected(DecodeError),
+}
+
+/// Why a connection to the robot ended, or could not start.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum LinkError {
+    /// The port could not be opened (its name, then the system's reason).
+    #[error("{port}: {reason}")]
+    Open {
+        /// The port.
+        port: String,
+        /// The system's reason.
+        reason: String,
+    },
+    /// No pong came back: not a quadwalk robot, or not running.
+    #[error("no answer to a ping within {0} s (is a quadwalk robot on this port?)")]
+    NoAnswer(u64),
+    /// The robot's frames are of another protocol version: its firmware and this viewer differ.
+    #[error(
+        "the robot speaks quadwalk-link version {theirs}, this viewer version {ours}: flash the firmware of this version (cd firmware && cargo flash)"
+    )]
+    Version {
+        /// The robot's version.
+        theirs: u8,
+        /// This viewer's.
+        ours: u8,
+    },
+    /// A request could not be encoded (a bug: host messages are small).
+    #[error("cannot encode a request: {0}")]
+    Encode(String),
+    /// Writing to the port failed.
+    #[error("write failed: {0}")]
+    Write(String),
+    /// Reading from the port failed.
+    #[error("read failed: {0}")]
+    Read(String),
+    /// The robot closed the connection.
+    #[error("the robot closed the connection")]
+    Closed,
+    /// The viewer's end went away (the session was dropped).
+    #[error("the viewer closed the link")]
+    ViewerClosed,
+    /// The link thread stopped.
+    #[error("the link thread stopped")]
+    Stopped,
 }
 
 /// Checks that `port` is there, without opening a serial device: its device file exists (a
@@ -105,7 +149,11 @@ pub fn probe(port: &Port) -> Result<(), String> {
 trait Connection: Read + Write + Send {}
 impl<T: Read + Write + Send> Connection for T {}
 
-fn open(port: &Port) -> Result<Box<dyn Connection>, String> {
+fn open(port: &Port) -> Result<Box<dyn Connection>, LinkError> {
+    let failed = |reason: &dyn std::fmt::Display| LinkError::Open {
+        port: port.to_string(),
+        reason: reason.to_string(),
+    };
     match port {
         Port::Device(path) => {
             let name = path.to_string_lossy();
@@ -113,14 +161,14 @@ fn open(port: &Port) -> Result<Box<dyn Connection>, String> {
             let serial = serialport::new(name.as_ref(), 115_200)
                 .timeout(READ_TIMEOUT)
                 .open()
-                .map_err(|e| format!("{}: {e}", path.display()))?;
+                .map_err(|e| failed(&e))?;
             Ok(Box::new(serial))
         }
         Port::Tcp(addr) => {
-            let stream = TcpStream::connect(addr).map_err(|e| format!("tcp:{addr}: {e}"))?;
+            let stream = TcpStream::connect(addr).map_err(|e| failed(&e))?;
             stream
                 .set_read_timeout(Some(READ_TIMEOUT))
-                .map_err(|e| format!("tcp:{addr}: {e}"))?;
+                .map_err(|e| failed(&e))?;
             let _ = stream.set_nodelay(true);
             Ok(Box::new(stream))
         }
@@ -213,9 +261,7 @@ impl RobotLink {
                 Ok(e) => events.push(e),
                 Err(TryRecvError::Empty) => break,
                 Err(TryRecvError::Disconnected) => {
-                    events.push(LinkEvent::Disconnected(
-                        "the link thread stopped".to_owned(),
-                    ));
+                    events.push(LinkEvent::Disconnected(LinkError::Stopped));
                     break;
                 }
             }
@@ -245,7 +291,7 @@ fn io_thread(
     stop: &AtomicBool,
     seq: &Sequence,
 ) {
-    let mut last_error = String::new();
+    let mut last_error: Option<LinkError> = None;
     while !stop.load(Ordering::Relaxed) {
         // Whatever was queued while the link was down is stale.
         while to_send.try_recv().is_ok() {}
@@ -258,7 +304,7 @@ fn io_thread(
                         if events.send(LinkEvent::Disconnected(e.clone())).is_err() {
                             return;
                         }
-                        last_error = e;
+                        last_error = Some(e);
                         wait_to_retry(stop);
                         continue;
                     }
@@ -271,20 +317,18 @@ fn io_thread(
                 {
                     return;
                 }
-                last_error = pump(conn.as_mut(), &mut decoder, to_send, events, stop);
-                if events
-                    .send(LinkEvent::Disconnected(last_error.clone()))
-                    .is_err()
-                {
+                let ended = pump(conn.as_mut(), &mut decoder, to_send, events, stop);
+                last_error = Some(ended.clone());
+                if events.send(LinkEvent::Disconnected(ended)).is_err() {
                     return;
                 }
             }
             Err(e) => {
-                if e != last_error {
+                if last_error.as_ref() != Some(&e) {
                     if events.send(LinkEvent::Disconnected(e.clone())).is_err() {
                         return;
                     }
-                    last_error = e;
+                    last_error = Some(e);
                 }
             }
         }
@@ -301,16 +345,16 @@ fn wait_to_retry(stop: &AtomicBool) {
 
 /// Writes one message after a delimiter of its own: whatever noise the robot heard before (a
 /// half frame from an unplug, line garbage) ends there instead of spoiling this frame.
-fn write_message(conn: &mut dyn Connection, message: &HostMessage) -> Result<(), String> {
+fn write_message(conn: &mut dyn Connection, message: &HostMessage) -> Result<(), LinkError> {
     let mut frame = [0u8; MAX_FRAME + 1];
     // Host messages are small: failing to encode one is a bug, and the robot would reject it.
     let len = encode(message, &mut frame[1..])
-        .map_err(|e| format!("cannot encode a request: {e}"))?
+        .map_err(|e| LinkError::Encode(e.to_string()))?
         .len()
         + 1;
     conn.write_all(&frame[..len])
         .and_then(|()| conn.flush())
-        .map_err(|e| format!("write failed: {e}"))
+        .map_err(|e| LinkError::Write(e.to_string()))
 }
 
 /// Reads what is there into `decoder`; `Ok(false)` when nothing came within the read timeout.
@@ -318,10 +362,10 @@ fn read_some(
     conn: &mut dyn Connection,
     decoder: &mut Decoder<Report>,
     mut each: impl FnMut(LinkEvent),
-) -> Result<bool, String> {
+) -> Result<bool, LinkError> {
     let mut buf = [0u8; 4096];
     match conn.read(&mut buf) {
-        Ok(0) => Err("the robot closed the connection".to_owned()),
+        Ok(0) => Err(LinkError::Closed),
         Ok(n) => {
             decoder.feed(&buf[..n], |result| {
                 each(match result {
@@ -333,7 +377,7 @@ fn read_some(
         }
         Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock) => Ok(false),
         Err(e) if e.kind() == ErrorKind::Interrupted => Ok(false),
-        Err(e) => Err(format!("read failed: {e}")),
+        Err(e) => Err(LinkError::Read(e.to_string())),
     }
 }
 
@@ -345,7 +389,7 @@ fn synchronise(
     decoder: &mut Decoder<Report>,
     seq: &Sequence,
     stop: &AtomicBool,
-) -> Result<Vec<LinkEvent>, String> {
+) -> Result<Vec<LinkEvent>, LinkError> {
     // The host clock stamps the pings: with the sequence number, a pong that an earlier host
     // (or an earlier connection of this one) left in the port cannot pass for ours.
     let stamp = || {
@@ -364,14 +408,11 @@ fn synchronise(
     while !stop.load(Ordering::Relaxed) {
         if started.elapsed() > SYNC_TIMEOUT {
             return Err(match other_version {
-                Some(v) => format!(
-                    "the robot speaks quadwalk-link version {v}, this viewer version {}: flash the firmware of this version (cd firmware && cargo flash)",
-                    quadwalk_link::VERSION
-                ),
-                None => format!(
-                    "no answer to a ping within {} s (is a quadwalk robot on this port?)",
-                    SYNC_TIMEOUT.as_secs()
-                ),
+                Some(theirs) => LinkError::Version {
+                    theirs,
+                    ours: quadwalk_link::VERSION,
+                },
+                None => LinkError::NoAnswer(SYNC_TIMEOUT.as_secs()),
             });
         }
         if last_ping.is_none_or(|t| t.elapsed() >= SYNC_REPING) {
@@ -400,7 +441,7 @@ fn synchronise(
             return Ok(fresh);
         }
     }
-    Err("stopped".to_owned())
+    Err(LinkError::Stopped)
 }
 
 /// Moves bytes both ways until the connection fails or `stop`; returns why it ended.
@@ -410,7 +451,7 @@ fn pump(
     to_send: &Receiver<HostMessage>,
     events: &Sender<LinkEvent>,
     stop: &AtomicBool,
-) -> String {
+) -> LinkError {
     while !stop.load(Ordering::Relaxed) {
         loop {
             match to_send.try_recv() {
@@ -420,7 +461,7 @@ fn pump(
                     }
                 }
                 Err(TryRecvError::Empty) => break,
-                Err(TryRecvError::Disconnected) => return "the viewer closed the link".to_owned(),
+                Err(TryRecvError::Disconnected) => return LinkError::ViewerClosed,
             }
         }
         let mut gone = false;
@@ -428,10 +469,10 @@ fn pump(
             return e;
         }
         if gone {
-            return "the viewer closed the link".to_owned();
+            return LinkError::ViewerClosed;
         }
     }
-    "stopped".to_owned()
+    LinkError::Stopped
 }
 
 /// The link's health, as the HUD shows it: kept by the app from the events it polls.
@@ -440,7 +481,7 @@ pub struct Health {
     /// The port is open.
     pub connected: bool,
     /// Why it is not, when it is not.
-    pub last_error: Option<String>,
+    pub last_error: Option<LinkError>,
     /// Times the link came up.
     pub connections: u32,
     /// Telemetry frames in the last second.
@@ -520,7 +561,7 @@ impl Health {
         if !self.connected {
             let why = self
                 .last_error
-                .as_deref()
+                .as_ref()
                 .map_or_else(String::new, |e| format!(" ({e})"));
             return if self.connections == 0 {
                 format!("waiting for the robot on {port}{why}")
@@ -605,8 +646,11 @@ mod tests {
         h.note(&telemetry(300, 2), t0 + Duration::from_secs(3), 0);
         assert_eq!(h.telemetry_hz, 1.0);
         assert!(h.summary().contains("1 Hz telemetry"), "{}", h.summary());
-        h.note(&LinkEvent::Disconnected("gone".into()), t0, 0);
-        assert_eq!(h.summary(), "disconnected from the port (gone), retrying");
+        h.note(&LinkEvent::Disconnected(LinkError::Closed), t0, 0);
+        assert_eq!(
+            h.summary(),
+            "disconnected from the port (the robot closed the connection), retrying"
+        );
         assert_eq!(h.connections, 1);
     }
 
@@ -616,7 +660,10 @@ mod tests {
         let mut h = Health::new(&port);
         assert_eq!(h.summary(), "waiting for the robot on /dev/ttyACM7");
         h.note(
-            &LinkEvent::Disconnected("/dev/ttyACM7: busy".into()),
+            &LinkEvent::Disconnected(LinkError::Open {
+                port: "/dev/ttyACM7".into(),
+                reason: "busy".into(),
+            }),
             Instant::now(),
             0,
         );
@@ -681,9 +728,16 @@ mod tests {
             &stop,
         )
         .expect_err("no pong of this version");
+        assert_eq!(
+            e,
+            LinkError::Version {
+                theirs: 2,
+                ours: quadwalk_link::VERSION
+            }
+        );
         assert!(
-            e.contains("the robot speaks quadwalk-link version 2")
-                && e.contains(&format!("this viewer version {}", quadwalk_link::VERSION)),
+            e.to_string()
+                .starts_with("the robot speaks quadwalk-link version 2, this viewer version"),
             "{e}"
         );
     }
@@ -694,7 +748,9 @@ mod tests {
         let mut link = RobotLink::connect(Port::Device("/nonexistent/tty".into()));
         let event = link.wait(Duration::from_secs(5));
         match event {
-            Some(LinkEvent::Disconnected(e)) => assert!(e.contains("/nonexistent/tty"), "{e}"),
+            Some(LinkEvent::Disconnected(e)) => {
+                assert!(e.to_string().contains("/nonexistent/tty"), "{e}");
+            }
             other => panic!("expected a disconnect, got {other:?}"),
         }
         assert!(link.send(Request::Ping { host_time_us: 0 }) > 0);

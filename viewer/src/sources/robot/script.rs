@@ -236,7 +236,7 @@ impl RobotSession {
             if Instant::now() >= until || stop.load(Ordering::Relaxed) {
                 let why = match (&self.telemetry, &self.health.last_error) {
                     (Some(t), _) => format!("it is {} and {}", t.phase.name(), t.tick.state.name()),
-                    (None, Some(e)) => e.clone(),
+                    (None, Some(e)) => e.to_string(),
                     (None, None) => "no telemetry came".to_owned(),
                 };
                 return Err(RobotError::NotReady {
