@@ -725,6 +725,9 @@ impl Body {
             self.steering.ramp,
         );
         self.state = State::Moving { timed_move, then };
+        // The move starts from the joints as they are (any shift included) and ends at home or
+        // at the walking position, with no shift: nothing is left to fade when it is done.
+        self.settle = ShiftBlend::DONE;
     }
 
     fn enter_standing(&mut self) {
@@ -1190,6 +1193,46 @@ mod tests {
             out = body.tick(DT, command);
         }
         out
+    }
+
+    #[test]
+    fn a_home_move_right_after_a_stop_leaves_no_shift_to_come_back() {
+        // Walk (compensated), stop, and ask for home before the shift has faded: the move goes
+        // to home and back to the walking position with no shift, and standing again must not
+        // bring the old shift back (the feet would jump by it in one tick).
+        let mut body = Body::new(RobotConfig::SEED).unwrap();
+        run(&mut body, &walk(1.0, 0.0), 300);
+        let mut out = body.tick(DT, &Command::STAND);
+        while out.state != BodyState::Standing {
+            out = body.tick(DT, &Command::STAND);
+        }
+        assert!(
+            out.compensation_m.norm() > 1e-3,
+            "the stop left a shift to fade: {:?}",
+            out.compensation_m
+        );
+        let home = Command {
+            mode: Mode::Home,
+            ..Command::STAND
+        };
+        while out.state != BodyState::Home {
+            out = body.tick(DT, &home);
+        }
+        let mut previous = out.compensation_m;
+        for _ in 0..2000 {
+            out = body.tick(DT, &Command::STAND);
+            let jump = (out.compensation_m - previous).norm();
+            assert!(jump < 1e-4, "the shift jumped {jump} m in {:?}", out.state);
+            previous = out.compensation_m;
+            if out.state == BodyState::Standing {
+                break;
+            }
+        }
+        assert_eq!(out.state, BodyState::Standing);
+        for _ in 0..10 {
+            out = body.tick(DT, &Command::STAND);
+            assert_eq!(out.compensation_m, Vector2::zeros(), "{:?}", out.state);
+        }
     }
 
     #[test]
