@@ -6,8 +6,10 @@
 # The hex goes to quadwalk-firmware.hex at the top of the target directory (firmware/target, or
 # $CARGO_TARGET_DIR), next to the thumbv7em-none-eabihf/ folder that holds ELF: the same file
 # build-hex.sh writes. The MCU defaults to $TEENSY_MCU, else TEENSY40. The loader waits for
-# the board ("-w": press the Teensy's program button) at most --wait seconds ($TEENSY_WAIT_S,
-# else 60), then gives up with a message. --dry-run (or QUADWALK_FLASH_DRY_RUN=1) makes the hex
+# the board ("-w": press the Teensy's program button); its whole run, the wait and the
+# programming (a second or two), is limited to --wait seconds ($TEENSY_WAIT_S, else 60), after
+# which it gives up with a message. Without `timeout` (coreutils) there is no limit, and it says
+# so. --dry-run (or QUADWALK_FLASH_DRY_RUN=1) makes the hex
 # and prints the loader command without running it; --hex-only makes the hex and stops.
 set -eu
 if [ $# -lt 1 ]; then
@@ -84,10 +86,11 @@ if ! command -v teensy_loader_cli >/dev/null 2>&1; then
     echo "flash.sh: no teensy_loader_cli: sudo apt-get install teensy-loader-cli, or open $hex in PJRC's Teensy Loader app" >&2
     exit 1
 fi
-echo "flash.sh: $hex → $mcu: waiting up to $wait_s s for the Teensy: plug it in and press its program button"
 if ! command -v timeout >/dev/null 2>&1; then
+    echo "flash.sh: $hex → $mcu: waiting for the Teensy (no timeout command: no time limit): plug it in and press its program button"
     exec "$@"
 fi
+echo "flash.sh: $hex → $mcu: waiting up to $wait_s s for the Teensy: plug it in and press its program button"
 status=0
 # --foreground: Ctrl-C still reaches the loader.
 timeout --foreground "$wait_s" "$@" || status=$?

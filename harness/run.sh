@@ -5,7 +5,8 @@
 # application's control step's stack depth by stack painting (harness/m7/src/bin/stack.rs; fails
 # above half the firmware's 16 KiB stack).
 #
-#   harness/run.sh                  # both M7 builds, host comparison, instruction counts
+#   harness/run.sh                  # both M7 builds, host comparison, instruction counts,
+#                                   # the control step's worst-case stack (cortex-m7)
 #   QW_M7_CPUS=generic harness/run.sh
 #
 # Builds (release): the QEMU plugin harness/qemu-insn, the host example host_hash and, for each
@@ -154,8 +155,9 @@ done
 # half of it.
 stack_budget=$((16 * 1024 / 2))
 echo "== control task stack on the M7 (cortex-m7, stack painting)"
-stack_elf="$work/cortex-m7/thumbv7em-none-eabihf/release/stack"
-[ -f "$stack_elf" ] || stack_elf="$(build_m7 cortex-m7 | sed 's#/quadwalk-m7$#/stack#')"
+# Built here whatever QW_M7_CPUS says (cargo does nothing when it is up to date), so the stack
+# measured is never an earlier run's.
+stack_elf="$(build_m7 cortex-m7 | sed 's#/quadwalk-m7$#/stack#')"
 run_qemu "$stack_elf" "$work/stack.txt"
 stack_bytes="$(sed -n 's/^stack_bytes=//p' "$work/stack.txt")"
 [ -n "$stack_bytes" ] || die "the stack binary printed no stack_bytes"

@@ -12,7 +12,8 @@
 //! - **Expected behaviour**: the LED lights at power-up, blinks at 2 Hz while the robot boots
 //!   (attach → home for 1 s → timed move to the walking position), at 1 Hz once it accepts
 //!   commands (`Event::Ready` on the link), at 5 Hz in the safe state after a fault or
-//!   `Action::Disarm`. A panic turns the servo outputs off through OE and blinks S.O.S.
+//!   `Action::Disarm`. A panic turns the servo outputs off through OE; the hardware watchdog
+//!   then resets the chip (within 50 ms, before a whole S.O.S. blink), which boots disarmed.
 //!
 //! See README.md for wiring, the link and flashing.
 #![no_std]

@@ -14,8 +14,8 @@
 //! ([`Watchdog::kind`] says which runs).
 //!
 //! The register access is `unsafe` (as in `i2c.rs`, the only other such module): teensy4-bsp
-//! takes every peripheral instance and drops the RTWDOG's and the SRC's unused, so this module
-//! acquires those two once, at init, and nothing else touches them.
+//! takes every peripheral instance and drops the RTWDOG's, WDOG1's and the SRC's unused, so this
+//! module acquires those three once, at init, and nothing else touches them.
 #![allow(
     unsafe_code,
     reason = "the RTWDOG and SRC registers; see the module docs"

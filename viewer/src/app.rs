@@ -102,7 +102,7 @@ struct App {
     gamepad: Option<gilrs::Gilrs>,
     report: Option<String>,
     hud_visible: bool,
-    /// When the HUD was last redrawn, and the 3D viewport it left.
+    /// When the HUD was last redrawn (its refresh is due [`HUD_REFRESH_HZ`] after).
     hud_drawn: Option<Instant>,
     /// The HUD as last rendered.
     hud_cache: HudCache,

@@ -229,8 +229,6 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         let script = script::load(script_path, &robot.config).map_err(failure)?;
         let rate_hz = script_rate(&script, args.rate)?;
         if let Some(port) = &args.serial {
-            crate::sources::robot::script::check_settings(&script, &robot.config)
-                .map_err(|e| failure(e.into()))?;
             let summary = crate::sources::robot::script::run_script(
                 probed(port)?,
                 &script,

@@ -7,9 +7,12 @@ use std::path::PathBuf;
 /// Anything that can stop a viewer run.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// Writing or reading a log.
+    /// Writing a log (a full disk, a file that cannot be made).
     #[error(transparent)]
     Log(#[from] quadwalk_log::LogError),
+    /// A log given to replay that cannot be read (not there, not a quadwalk log, damaged).
+    #[error(transparent)]
+    BadLog(quadwalk_log::LogError),
     /// A file or folder the viewer makes or writes (a log's folder, a screenshot, the HUD's
     /// widget list).
     #[error("{}: cannot {action}: {source}", path.display())]
@@ -99,13 +102,11 @@ impl Error {
             | Error::Rate { .. }
             | Error::Config(_)
             | Error::Replay { .. }
-            | Error::EmptyLog { .. } => true,
+            | Error::EmptyLog { .. }
+            | Error::BadLog(_) => true,
             Error::Robot(e) => e.is_usage(),
-            Error::Log(e) => matches!(
-                e,
-                quadwalk_log::LogError::NotQuadwalk { .. } | quadwalk_log::LogError::Io { .. }
-            ),
-            Error::File { .. }
+            Error::Log(_)
+            | Error::File { .. }
             | Error::Png { .. }
             | Error::Gpu(_)
             | Error::Window(_)
@@ -118,14 +119,6 @@ impl Error {
 /// The robot and its link.
 #[derive(Debug, thiserror::Error)]
 pub enum RobotError {
-    /// The port does not exist or cannot be opened.
-    #[error("{port}: {reason}")]
-    Port {
-        /// The port as given.
-        port: String,
-        /// Why.
-        reason: String,
-    },
     /// A script whose `[settings]` differ from the robot's (they cannot be sent).
     #[error(
         "{0}: a script's [settings] cannot be sent to a robot (drop the key, or set it in the robot's calibration.toml)"
@@ -217,8 +210,8 @@ pub enum RobotError {
 }
 
 impl RobotError {
-    /// True for what the user gave: a port that is not there, settings the robot cannot take.
+    /// True for what the user gave: a script's settings the robot cannot take.
     pub fn is_usage(&self) -> bool {
-        matches!(self, RobotError::Port { .. } | RobotError::Settings(_))
+        matches!(self, RobotError::Settings(_))
     }
 }

@@ -1,5 +1,6 @@
-//! The viewer's one link to `quadwalk-log`: the log session of a run (start, stop, record, the
-//! HUD's status line) and the conversion of a recorded log back into ticks for the replay.
+//! The viewer's log files, through `quadwalk-log` (no other module writes or reads one): the
+//! log of every run ([`TickLog`]), the window's log session (start, stop, record, the HUD's
+//! status line) and the conversion of a recorded log back into ticks for the replay.
 //!
 //! A replayed tick is rebuilt as a [`TickOutput`] so that the scene and the HUD treat live and
 //! recorded runs alike. The log has the joint angles, feet, COM, margin and the body's world
@@ -366,7 +367,7 @@ pub fn tick_from_record(
 /// Reads a log for replay. `fallback` is the configuration used for forward kinematics when
 /// the robot files in the log do not parse.
 pub fn load_replay(path: &Path, fallback: &RobotConfig) -> Result<Replay, Error> {
-    let reader = LogReader::recover(path)?;
+    let reader = LogReader::recover(path).map_err(Error::BadLog)?;
     let meta = reader.robot();
     let (config, robot_name) = match quadwalk_model::Robot::from_strs(
         &meta.urdf,
@@ -379,14 +380,14 @@ pub fn load_replay(path: &Path, fallback: &RobotConfig) -> Result<Replay, Error>
     };
     let mut commands: Vec<(u64, Command)> = Vec::new();
     for c in reader.commands() {
-        let c = c?;
+        let c = c.map_err(Error::BadLog)?;
         commands.push((c.time_ns, Command::from(&c.message)));
     }
     let mut frames = Vec::new();
     let mut next_command = 0;
     let mut command = Command::STAND;
     for record in reader.ticks() {
-        let record = record?;
+        let record = record.map_err(Error::BadLog)?;
         while next_command < commands.len() && commands[next_command].0 <= record.time_ns {
             command = commands[next_command].1;
             next_command += 1;

@@ -6,12 +6,13 @@
 //!
 //! - **Host → robot**: [`HostMessage`] — a sequence number and a [`Request`]: ping, the
 //!   [`quadwalk_core::Command`] (steering, posture, gait and mode in one, optionally at an exact
-//!   control step), arm/disarm ([`Action`]), the telemetry rate, and single-servo calibration
-//!   moves.
+//!   control step), arm/disarm and a body reset ([`Action`]), the telemetry rate, and
+//!   single-servo calibration moves.
 //! - **Robot → host**: [`Report`] — acknowledgements with the control step a request took
 //!   effect at, rejections with the reason, pongs, events (ready, watchdog, faults …) and
 //!   [`Telemetry`]: one control step's whole [`quadwalk_core::TickOutput`] (every joint
-//!   command, the feet, COM, support polygon, margin and pose), bit for bit what the robot ran.
+//!   command, the feet, COM, support polygon, margin and pose), bit for bit what the robot ran,
+//!   with the reset reason and the servo bus's counters.
 //! - **Framing** ([`frame`]): `COBS(version ‖ postcard(message) ‖ CRC-32) 0x00`. A [`Decoder`]
 //!   takes bytes in pieces of any size and never accepts a corrupt frame: COBS makes the
 //!   delimiter unambiguous, the CRC-32 catches corruption, the version byte catches a peer of

@@ -37,7 +37,7 @@ pub enum Request {
         /// [`SCHEDULE_LEN`] such commands at most.
         at_step: Option<u64>,
     },
-    /// Arm or disarm.
+    /// Arm, disarm, or start the motion core over ([`Action`]).
     Action(Action),
     /// Send [`Report::Telemetry`] every `every` control steps (0: never).
     Telemetry {

@@ -39,6 +39,7 @@
 //! | `Command { command, at_step: Some(n) }` | `Ack { step: max(n, next step) }`; held (at most [`quadwalk_link::SCHEDULE_LEN`]) and applied just before step `n` |
 //! | `Action(Disarm)` | `Ack`; outputs off now, [`Event::Disarmed`] |
 //! | `Action(Arm)` | `Ack`; from a fault, disarmed or calibration: the boot again |
+//! | `Action(ResetBody)` | `Ack { step }`; while ready and standing as a fresh body stands: the motion core starts over (world pose at the origin, tick 0) at that step |
 //! | `Telemetry { every }` | `Ack`; telemetry every `every` steps (0: none) |
 //! | `ServoMove { leg, joint, servo_deg }` | `Ack`; calibration (below) |
 //!
@@ -46,12 +47,14 @@
 //! moves wait for [`Phase::Ready`] ([`Rejection::NotReady`]); a command must pass
 //! [`quadwalk_core::Command::validate`] ([`Rejection::Command`]); a full schedule is
 //! [`Rejection::ScheduleFull`]; `Arm` outside a safe state or calibration is
-//! [`Rejection::NotSafe`]. Of commands for the same step the last to arrive wins.
+//! [`Rejection::NotSafe`]; `ResetBody` while not standing as a fresh body stands is
+//! [`Rejection::NotStanding`]. Of commands for the same step the last to arrive wins.
 //!
 //! Unasked, the robot sends [`quadwalk_link::Report::Event`]s and, every
 //! [`Settings::telemetry_every`] steps (default: every step), a [`quadwalk_link::Telemetry`]
-//! with the step, the time, the phase, the mode, the count of rejected frames and overruns and
-//! the step's whole [`quadwalk_core::TickOutput`]. Before the first tick (detached, attached)
+//! with the step, the time, the phase, the mode, the count of rejected frames and overruns,
+//! the reason the processor last reset, the servo bus's counters ([`BusCounters`]) and the
+//! step's whole [`quadwalk_core::TickOutput`]. Before the first tick (detached, attached)
 //! the telemetry shows the home pose the boot will send first, with `tick` 0.
 //!
 //! ## The watchdog
@@ -83,8 +86,8 @@
 //!   three transfers, all within the control step).
 //! - A call that still fails makes a **failed step** (`failed_steps`): a write skips this
 //!   step's pulses (the PCA9685 keeps putting out the last ones; the body has ticked), a boot
-//!   call (attach, home pulses, enable) is tried again at the next step. Any call that
-//!   succeeds ends the run.
+//!   call (attach, home pulses, enable) is tried again at the next step. A step whose bus
+//!   calls all succeed ends the run (steps are counted, not calls).
 //! - The [`Settings::fault_after`]-th failed step in a row (default 3: 30 ms at 100 Hz)
 //!   enters [`Phase::Fault`] with a [`Fault`] `{ op, cause }` (the operation, its last error)
 //!   and sends [`Event::Fault`]: [`ServoBus::disable_outputs`] (PCA9685: OE high, all channels

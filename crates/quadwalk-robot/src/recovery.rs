@@ -26,8 +26,8 @@ pub struct Recovery {
     pub freed: bool,
 }
 
-/// Clocks SCL until SDA is released (at most [`CLOCKS`] pulses), then sends a STOP (SDA low
-/// while SCL is high, then SDA high). `scl` and `sda` are open-drain: `set_high` releases the
+/// Clocks SCL until SDA is released (at most [`CLOCKS`] pulses), then sends a STOP (SDA pulled
+/// low while SCL is low, SCL released, then SDA released: SDA rises while SCL is high). `scl` and `sda` are open-drain: `set_high` releases the
 /// line, `set_low` pulls it down. Pin errors end the recovery early and are returned.
 pub fn clear_bus<E>(
     scl: &mut impl OutputPin<Error = E>,

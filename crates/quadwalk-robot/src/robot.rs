@@ -256,7 +256,7 @@ impl<B: ServoBus> Robot<B> {
     /// The robot with the reason its processor started (the firmware reads the reset
     /// controller; [`ResetReason::Unknown`] by default): [`Event::Boot`] reports it at step 1,
     /// and every telemetry carries it. After a reset that answered a failure
-    /// ([`ResetReason::is_failure`]: the hardware watchdog, a lockup) the robot does not boot
+    /// ([`ResetReason::is_failure`]: the hardware watchdog, a lockup, overheating) the robot does not boot
     /// by itself: it starts [`Phase::Disarmed`], its first step puts the board to sleep, and
     /// it waits for [`Action::Arm`].
     pub fn with_reset_reason(mut self, reason: ResetReason) -> Self {
@@ -541,7 +541,13 @@ impl<B: ServoBus> Robot<B> {
         if self.state == State::Ready {
             self.apply_schedule(self.steps);
         }
+        let run = self.failing_steps;
         let event = self.advance(now);
+        // A step whose bus work all went through ends a run of failed steps: the run counts
+        // steps, not calls (a board that takes the pulses but never its enable still faults).
+        if self.failing_steps == run {
+            self.failing_steps = 0;
+        }
         if let Some(event) = event {
             self.send_event(self.steps, event, out);
         }
@@ -716,20 +722,17 @@ impl<B: ServoBus> Robot<B> {
         }
     }
 
-    /// The control step's bus call ([`Robot::bus_call`]): a success ends a run of failed
-    /// steps; a failure after the retries is a failed step, and the
-    /// [`Settings::fault_after`]-th in a row enters the fault state (`Err(Some(event))`);
-    /// before that `Err(None)`: this step does nothing more on the bus.
+    /// The control step's bus call ([`Robot::bus_call`]): a failure after the retries is a
+    /// failed step, and the [`Settings::fault_after`]-th in a row enters the fault state
+    /// (`Err(Some(event))`); before that `Err(None)`: this step does nothing more on the bus.
+    /// ([`Robot::step`] ends the run after a step with no failed call.)
     fn step_call<T>(
         &mut self,
         op: BusOp,
         call: impl FnMut(&mut B) -> Result<T, B::Error>,
     ) -> Result<T, Option<Event>> {
         match self.bus_call(op, call) {
-            Ok(value) => {
-                self.failing_steps = 0;
-                Ok(value)
-            }
+            Ok(value) => Ok(value),
             Err((op, cause)) => {
                 self.bus_counters.failed_steps = self.bus_counters.failed_steps.saturating_add(1);
                 self.failing_steps = self.failing_steps.saturating_add(1);

@@ -91,7 +91,7 @@ pub const fn lpi2c_pin_low(timeout_us: u32, clock_hz: u32, prescale: u32) -> u32
 }
 
 /// LPI2C `MSR` error flags, by bit: NACK detected (10), arbitration lost (11), FIFO error (12),
-/// pin-low timeout (13), bus busy (25).
+/// bus busy (25). (The pin-low timeout, bit 13, is [`MSR_PIN_LOW`], looked at first.)
 pub const MSR_ERRORS: [(u32, BusError); 4] = [
     (10, BusError::Nack),
     (11, BusError::ArbitrationLoss),

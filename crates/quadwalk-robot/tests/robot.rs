@@ -45,11 +45,13 @@ impl ClassifyError for Failed {
 }
 
 /// A [`ServoBus`] that records every call and can be told to fail them: every call fails
-/// with `fail` while it is set, the next `fail_next` calls fail with `Nack`.
+/// with `fail` while it is set, every enable with `fail_enable`, the next `fail_next` calls
+/// with `Nack`.
 #[derive(Default)]
 struct Recorder {
     ops: Vec<Op>,
     fail: Option<BusError>,
+    fail_enable: Option<BusError>,
     fail_next: usize,
     /// Calls that failed.
     failed: usize,
@@ -85,7 +87,13 @@ impl ServoBus for Recorder {
         self.call(Op::Write(pulses(joints)))
     }
     fn enable_outputs(&mut self) -> Result<(), Self::Error> {
-        self.call(Op::Enable)
+        match self.fail_enable {
+            Some(e) => {
+                self.failed += 1;
+                Err(Failed(e))
+            }
+            None => self.call(Op::Enable),
+        }
     }
     fn disable_outputs(&mut self) -> Result<(), Self::Error> {
         self.call(Op::Disable)
@@ -1310,6 +1318,25 @@ fn a_board_that_never_answers_at_boot_is_a_fault_and_arm_tries_again() {
     rig.robot.bus_mut().fail = None;
     rig.rearm();
     assert!(!rig.robot.outputs_off_pending());
+}
+
+#[test]
+fn a_board_that_takes_the_pulses_but_never_enables_is_a_fault() {
+    // A run of failed steps counts steps, not calls: the home pulses going through every step
+    // must not hide the enable failing every step.
+    let mut rig = Rig::new(Recorder {
+        fail_enable: Some(BusError::OutputEnable),
+        ..Recorder::default()
+    });
+    let fault = Fault {
+        op: BusOp::Enable,
+        cause: BusError::OutputEnable,
+    };
+    let event = (0..100).find_map(|_| rig.step().filter(|e| matches!(e, Event::Fault(_))));
+    assert_eq!(event, Some(Event::Fault(fault)));
+    assert!(rig.robot.phase().is_safe());
+    let steps = rig.robot.telemetry(at(rig.now_ms)).bus.failed_steps;
+    assert_eq!(steps, u32::from(Settings::DEFAULT.fault_after));
 }
 
 #[test]

@@ -109,11 +109,9 @@ fn a_board_that_stops_acknowledging_is_a_fault_within_three_steps_and_arm_recove
     let (mut sim, start) = walking_then(FaultKind::Nack, PERIOD_US, 1_000_000);
     let writes = sim.robot().bus().state().writes;
     let steps = step_until(&mut sim, 1_000, |s| s.robot().phase().is_safe());
+    // The steps before the window wrote their pulses; its three failed steps did not (the
+    // counters below say three), and the third entered the fault state.
     let before = steps - 3;
-    assert!(
-        steps <= before + 3 + 1,
-        "the fault state at the third failed step"
-    );
     let fault = Fault {
         op: BusOp::Write,
         cause: BusError::Nack,
@@ -127,7 +125,7 @@ fn a_board_that_stops_acknowledging_is_a_fault_within_three_steps_and_arm_recove
     assert_eq!(
         state.writes,
         writes + before,
-        "nothing written once failing"
+        "the fault state at the third failed step, nothing written once failing"
     );
     let counters = *sim.robot().bus_counters();
     // Three steps of three tries, and the disable's three tries of two transfers (the first

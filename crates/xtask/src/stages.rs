@@ -25,9 +25,10 @@ pub const NO_STD_CRATES: &[&str] = &[
     "quadwalk-scenario",
 ];
 
-/// The oldest Rust every crate but the viewer declares (the workspace's `rust-version`; the
-/// firmware's too), and is checked with. The viewer declares what egui needs (1.95): the
-/// stable toolchain of the other stages.
+/// The oldest Rust every workspace crate but the viewer declares (the workspace's
+/// `rust-version`), and is checked with. The viewer declares what egui needs (1.95): the
+/// stable toolchain of the other stages. (`firmware/`, its own cargo project, declares 1.89 too;
+/// its libraries are checked here, its board layer only with stable.)
 pub const MSRV: &str = "1.89";
 
 /// The rustup components the stages use.
@@ -211,8 +212,8 @@ fn no_std(ctx: &Ctx) -> Result<(), Error> {
     Ok(())
 }
 
-/// Every crate but the viewer builds with the oldest Rust it declares ([`MSRV`]): a firmware
-/// or library user need not follow stable. Its own target directory: another compiler's
+/// Every workspace crate but the viewer builds with the oldest Rust it declares ([`MSRV`]): a
+/// firmware or library user need not follow stable. Its own target directory: another compiler's
 /// artifacts.
 fn msrv(ctx: &Ctx) -> Result<(), Error> {
     ctx.cmd("rustup")

@@ -21,6 +21,17 @@ use crate::logio::LogSession;
 use crate::ui::input::{Action, Controls, KEY_HELP, Key};
 use quadwalk_core::TickOutput;
 
+/// What a standing `body` looks like before its first tick, for the picture: a copy ticked by
+/// a valid time step (a zero one would be reported as an error the HUD shows), which leaves a
+/// standing body as it stands, with the tick count still 0.
+pub fn before_first_tick(body: &quadwalk_core::Body) -> TickOutput {
+    let mut out = body
+        .clone()
+        .tick(quadwalk_core::MAX_DT_S, &quadwalk_core::Command::STAND);
+    out.tick = 0;
+    out
+}
+
 /// Takes the ticks a source produced, in order.
 pub trait TickSink {
     /// One tick, at `time_s` of the source's clock.

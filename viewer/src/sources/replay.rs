@@ -85,7 +85,7 @@ impl Player {
         self.index + 1 >= self.frames.len()
     }
 
-    /// Moves the clock to `t_s` (clamped to the log: 0 is its first tick).
+    /// Moves the clock to `t_s`, clamped to the log (from its first tick's time to its last's).
     pub fn seek(&mut self, t_s: f64) {
         let t = if t_s.is_finite() { t_s } else { 0.0 };
         self.time_s = t.clamp(self.start_s(), self.duration_s());
@@ -131,7 +131,7 @@ impl Player {
             Key::Right => self.seek(self.time_s + 1.0),
             Key::Up => self.speed = (self.speed * 2.0).min(SPEED_RANGE.1),
             Key::Down => self.speed = (self.speed * 0.5).max(SPEED_RANGE.0),
-            Key::H => self.seek(0.0),
+            Key::H => self.seek(self.start_s()),
             _ => return false,
         }
         true
@@ -236,14 +236,15 @@ fn controls(ui: &mut egui::Ui, player: &mut Player) {
             player.paused = !player.paused;
         }
         if ui.button("restart").clicked() {
-            player.seek(0.0);
+            player.seek(player.start_s());
         }
     });
+    // The log's own clock: a robot's log starts at the robot's time, not at 0.
     let mut t = player.time_s();
-    let end = player.duration_s();
+    let (start, end) = (player.start_s(), player.duration_s());
     if ui
         .add(
-            egui::Slider::new(&mut t, 0.0..=end)
+            egui::Slider::new(&mut t, start..=end)
                 .text("time s")
                 .fixed_decimals(2),
         )
@@ -252,7 +253,7 @@ fn controls(ui: &mut egui::Ui, player: &mut Player) {
         player.seek(t);
     }
     ui.add(
-        egui::Slider::new(&mut player.speed, 0.05..=8.0)
+        egui::Slider::new(&mut player.speed, SPEED_RANGE.0..=SPEED_RANGE.1)
             .logarithmic(true)
             .text("speed x")
             .fixed_decimals(2),

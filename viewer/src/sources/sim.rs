@@ -41,9 +41,8 @@ impl Sim {
             return Err(crate::Error::Rate { rate_hz, min, max });
         }
         let body = Body::new(config).map_err(crate::Error::Config)?;
-        // What the body looks like before its first tick (a zero-time tick on a copy, so the
-        // real body's tick count starts at 1 with the first real tick).
-        let last = body.clone().tick(0.0, &Command::STAND);
+        // The real body's tick count starts at 1 with the first real tick.
+        let last = crate::sources::before_first_tick(&body);
         Ok(Sim {
             body,
             rate_hz,
@@ -200,6 +199,14 @@ mod tests {
         let mut sim = Sim::new(RobotConfig::SEED, 100).unwrap();
         let n = sim.advance(10.0, &Command::STAND, |_| {});
         assert_eq!(n, 25);
+    }
+
+    #[test]
+    fn before_its_first_tick_the_body_stands_with_no_error() {
+        let sim = Sim::new(RobotConfig::SEED, 100).unwrap();
+        assert_eq!(sim.last().error, None);
+        assert_eq!(sim.last().tick, 0);
+        assert_eq!(sim.last().state, quadwalk_core::BodyState::Standing);
     }
 
     #[test]

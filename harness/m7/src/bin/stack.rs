@@ -4,7 +4,7 @@
 //! The firmware's control task (`firmware/src/main.rs`, the PIT interrupt) hands the received
 //! bytes to `Robot::receive` and runs `Robot::step`, on a `Pca9685Bus` over I2C, with a
 //! transmit queue for the frames. This binary runs that same code, built as the firmware is
-//! built (release, LTO, `-C target-cpu=cortex-m7` from `harness/stack.sh`), through every path
+//! built (release, LTO, `-C target-cpu=cortex-m7`, as `build_m7 cortex-m7` in `harness/run.sh` builds it), through every path
 //! the control task takes: the boot, walking in every gait with telemetry every step (the
 //! largest frame), scheduled commands, garbage and cut frames, servo-bus failures (retries,
 //! failed steps, the fault state, the outputs-off retry), `Arm`, calibration moves and a body

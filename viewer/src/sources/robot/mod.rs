@@ -52,10 +52,8 @@ pub struct RobotSession {
 impl RobotSession {
     /// Connects to `port`; until the first telemetry arrives the robot is drawn standing.
     pub fn connect(port: Port, config: &RobotConfig) -> Result<RobotSession, crate::Error> {
-        let mut body = quadwalk_core::Body::new(*config).map_err(crate::Error::Config)?;
-        // A standing body's tick, for the picture: any valid time step leaves it as it stands
-        // (a zero one would be reported as an error the HUD shows).
-        let standing = body.tick(quadwalk_core::MAX_DT_S, &Command::STAND);
+        let body = quadwalk_core::Body::new(*config).map_err(crate::Error::Config)?;
+        let standing = crate::sources::before_first_tick(&body);
         Ok(RobotSession {
             health: Health::new(&port),
             link: RobotLink::connect(port),

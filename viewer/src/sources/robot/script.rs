@@ -36,7 +36,7 @@ pub struct RemoteSummary {
 /// Refuses a script that cannot run as it is on a robot of configuration `base`: one whose
 /// `[settings]` give a key a value other than the robot's (they cannot be sent over the link).
 /// Keys equal to the robot's are fine. The error names the file, line and key.
-pub fn check_settings(script: &Script, base: &RobotConfig) -> Result<(), RobotError> {
+fn check_settings(script: &Script, base: &RobotConfig) -> Result<(), RobotError> {
     match script.settings_differing_from(base) {
         Some(difference) => Err(RobotError::Settings(difference)),
         None => Ok(()),
@@ -51,7 +51,7 @@ const STALL: Duration = Duration::from_secs(3);
 /// Plays `script` on the robot at `port` and logs the robot's ticks to `mcap` (see the module
 /// docs). The robot must be at the script's control rate and have the same robot description
 /// and gait settings; a script's `[settings]` cannot be sent over the link, so a script that
-/// changes them is refused ([`check_settings`]).
+/// changes them is refused (exit code 2, naming the file, line and key).
 pub fn run_script(
     port: Port,
     script: &Script,
