@@ -18,10 +18,19 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+mod imu;
 mod physics;
 mod servo;
+mod terrain;
+mod trial;
+mod verdict;
 
+pub use imu::{ImuParams, ImuReading};
 pub use physics::{
-    FootContact, JointState, MeasuredState, Physics, PhysicsError, PhysicsParams, stand_pulses,
+    CHANNELS, FootContact, JointState, MeasuredState, Physics, PhysicsError, PhysicsParams,
+    stand_pulses,
 };
 pub use servo::{KG_CM_NM, ServoParams, angle_from_pulse, rad_per_us};
+pub use terrain::{Feature, Terrain, TerrainError};
+pub use trial::{Trial, pulses_of};
+pub use verdict::{FallReason, FallRule, Judge, Track, Verdict, yaw_pitch_roll};

@@ -1,7 +1,9 @@
 //! [`Physics`]: the multibody, the ground, the servos and the measured state.
 
+use crate::imu::{Imu, ImuParams, ImuReading};
 use crate::servo::{ServoParams, angle_from_pulse, rad_per_us};
-use quadwalk_core::{Body, Command, Joint, LegId, ServoKind};
+use crate::terrain::{Terrain, TerrainError};
+use quadwalk_core::{Body, Command, Joint, LegId, ServoKind, SupportPolygon, Vector2};
 use quadwalk_model::{Collision, CollisionShape, Robot};
 use rapier3d::prelude::*;
 
@@ -33,6 +35,9 @@ pub enum PhysicsError {
     /// A parameter is out of range.
     #[error("physics parameter {0} is out of range")]
     BadParameter(&'static str),
+    /// The terrain is out of range.
+    #[error(transparent)]
+    Terrain(#[from] TerrainError),
     /// The core could not compute the standing pose.
     #[error("standing pose: {0}")]
     Stand(String),
@@ -64,6 +69,14 @@ pub struct PhysicsParams {
     pub allow_sleep: bool,
     /// rapier's friction model: true for its Coulomb cone, false for its simplified model.
     pub coulomb_friction: bool,
+    /// The ground (default flat).
+    pub terrain: Terrain,
+    /// The simulated IMU's noise and bias (default: an MPU-6050 class part, calibrated).
+    pub imu: ImuParams,
+    /// A limp servo's (no pulse) resistance to being turned, as a fraction of its powered
+    /// back-EMF damping `τ_stall/ω₀` (default 0.05: an **estimate** of the gear train's
+    /// friction; an unpowered motor's open windings add none).
+    pub limp_damping_fraction: f32,
 }
 
 impl Default for PhysicsParams {
@@ -78,6 +91,9 @@ impl Default for PhysicsParams {
             pgs_iterations: 3,
             allow_sleep: false,
             coulomb_friction: false,
+            terrain: Terrain::FLAT,
+            imu: ImuParams::default(),
+            limp_damping_fraction: 0.05,
         }
     }
 }
@@ -106,6 +122,13 @@ impl PhysicsParams {
         if self.pgs_iterations == 0 {
             return Err(bad("pgs_iterations"));
         }
+        if !self.imu.is_valid() {
+            return Err(bad("imu"));
+        }
+        if !(0.0..=1.0).contains(&self.limp_damping_fraction) {
+            return Err(bad("limp_damping_fraction"));
+        }
+        self.terrain.validate()?;
         Ok(())
     }
 
@@ -127,6 +150,11 @@ pub struct FootContact {
     pub normal_force_n: f32,
     /// Speed of the foot's lowest point along the ground, m/s.
     pub slip_speed_m_s: f32,
+    /// The foot sphere's lowest point in the world, m (where the ground touches it).
+    pub point_m: [f32; 3],
+    /// The contact's normal, from the ground into the foot (`[0, 0, 1]` on flat ground; zero
+    /// when off).
+    pub normal: [f32; 3],
 }
 
 /// One joint's measured state.
@@ -161,6 +189,17 @@ pub struct MeasuredState {
     pub feet: [FootContact; 4],
     /// The joints, `[leg][joint]`.
     pub joints: [[JointState; 3]; 4],
+    /// The simulated IMU's sample ([`PhysicsParams::imu`]).
+    pub imu: ImuReading,
+    /// The whole robot's centre of mass in the world, m.
+    pub com_m: [f32; 3],
+    /// Signed distance of the centre of mass's vertical projection from the nearest edge of
+    /// the true support polygon (the convex hull of the feet in contact), m: positive inside;
+    /// with fewer than three feet down, minus the distance to the segment or point (as the
+    /// core's [`SupportPolygon::margin`]); `f32::MIN` with none.
+    pub support_margin_m: f32,
+    /// The servos receive pulses (the board's outputs are on).
+    pub outputs_enabled: bool,
 }
 
 impl MeasuredState {
@@ -215,7 +254,13 @@ pub struct Physics {
     /// Foot colliders and the foot sphere's centre and radius in the tibia frame.
     feet: [(ColliderHandle, Vec3, f32); 4],
     joints: [[ServoJoint; 3]; 4],
+    /// Every robot body (the base and the twelve links), for the centre of mass.
+    links: Vec<RigidBodyHandle>,
     pulses: [u16; CHANNELS],
+    outputs_enabled: bool,
+    imu: Imu,
+    /// `base_link`'s origin's velocity at the last step, world, m/s.
+    last_velocity: Vec3,
     state: MeasuredState,
 }
 
@@ -391,21 +436,12 @@ impl Physics {
             mb.update_rigid_bodies(&mut world.bodies, true);
         }
 
-        // The ground: a thick box whose top is z = 0.
-        let ground = world
-            .bodies
-            .insert(RigidBodyBuilder::fixed().translation(Vec3::new(0.0, 0.0, -0.5)));
-        let ground_collider = ColliderBuilder::cuboid(50.0, 50.0, 0.5)
-            .friction(friction)
-            .restitution(0.0)
-            .collision_groups(InteractionGroups::new(
-                GROUND_GROUP,
-                ROBOT_GROUP,
-                InteractionTestMode::And,
-            ));
-        world
-            .colliders
-            .insert_with_parent(ground_collider, ground, &mut world.bodies);
+        // The ground: thick boxes, the flat part's top at z = 0.
+        params.terrain.build(
+            &mut world,
+            friction,
+            InteractionGroups::new(GROUND_GROUP, ROBOT_GROUP, InteractionTestMode::And),
+        );
 
         let to4 = |v: Vec<_>| {
             v.try_into()
@@ -428,7 +464,11 @@ impl Physics {
             tibias,
             feet,
             joints,
+            links: handles,
             pulses,
+            outputs_enabled: true,
+            imu: Imu::new(params.imu),
+            last_velocity: Vec3::ZERO,
             state: MeasuredState::default(),
         };
         physics.set_pulses(&pulses);
@@ -462,8 +502,21 @@ impl Physics {
         &self.world
     }
 
+    /// The board's outputs on or off (its OE pin, or sleep): with them off no servo receives
+    /// a pulse and every servo goes limp ([`PhysicsParams::limp_damping_fraction`]) from the
+    /// next step on; the pulses are kept for when they come back on.
+    pub fn set_outputs_enabled(&mut self, on: bool) {
+        self.outputs_enabled = on;
+    }
+
+    /// The ground's height below the world point `(x, y)`, m.
+    pub fn ground_height(&self, x: f32, y: f32) -> f32 {
+        self.params.terrain.height_at(x, y)
+    }
+
     /// The PCA9685 pulses, ticks of 4096, per channel: each servo steers to its pulse's angle
-    /// from the next step on (the calibration maps channels to joints; others are ignored).
+    /// from the next step on (the calibration maps channels to joints; others are ignored). A
+    /// channel at 0 (full off) sends no pulse: its servo goes limp.
     pub fn set_pulses(&mut self, pulses: &[u16; CHANNELS]) {
         self.pulses = *pulses;
         for leg in LegId::ALL {
@@ -505,10 +558,12 @@ impl Physics {
         n
     }
 
-    /// Each servo's duty from its angle error, as the velocity motor's target.
+    /// Each servo's duty from its angle error, as the velocity motor's target; a servo
+    /// without a pulse only resists being turned (its gear train).
     fn drive_servos(&mut self) {
         let joints = &mut self.joints;
         let set = &mut self.world.multibody_joints;
+        let limp_fraction = self.params.limp_damping_fraction;
         for s in joints.iter_mut().flatten() {
             let Some((mb, id)) = set.get_mut(s.handle) else {
                 continue;
@@ -516,12 +571,18 @@ impl Physics {
             let Some(link) = mb.link_mut(id) else {
                 continue;
             };
+            let powered = self.outputs_enabled && self.pulses[s.channel] != 0;
             let angle = link.joint.coords()[3];
-            s.duty = s.params.duty(s.target_rad - angle, s.deadband_rad);
+            s.duty = if powered {
+                s.params.duty(s.target_rad - angle, s.deadband_rad)
+            } else {
+                0.0
+            };
+            let damping = s.params.damping_nm_s() * if powered { 1.0 } else { limp_fraction };
             link.joint.data.set_motor_velocity(
                 JointAxis::AngX,
                 s.duty * s.params.no_load_speed_rad_s,
-                s.params.damping_nm_s(),
+                damping,
             );
         }
     }
@@ -529,12 +590,40 @@ impl Physics {
     fn measure(&mut self) {
         let w = &self.world;
         if let Some(rb) = w.bodies.get(self.base) {
-            let p = rb.position();
+            let p = *rb.position();
+            let v = rb.velocity_at_point(p.translation);
+            let omega = rb.angvel();
             self.state.position_m = p.translation.to_array();
             self.state.orientation_xyzw = p.rotation.to_array();
-            self.state.linear_velocity_m_s = rb.linvel().to_array();
-            self.state.angular_velocity_rad_s = rb.angvel().to_array();
+            self.state.linear_velocity_m_s = v.to_array();
+            self.state.angular_velocity_rad_s = omega.to_array();
+            // The IMU: specific force and rate in the body's axes (no acceleration before the
+            // first step).
+            let accel = if self.state.steps == 0 {
+                Vec3::ZERO
+            } else {
+                (v - self.last_velocity) / self.dt
+            };
+            let gravity = Vec3::new(0.0, 0.0, -self.params.gravity_m_s2);
+            let to_body = p.rotation.inverse();
+            self.state.imu = self.imu.read(
+                (to_body * (accel - gravity)).to_array(),
+                (to_body * omega).to_array(),
+            );
+            self.last_velocity = v;
         }
+        self.state.outputs_enabled = self.outputs_enabled;
+        let (mut mass, mut moment) = (0.0, Vec3::ZERO);
+        for rb in self.links.iter().filter_map(|h| w.bodies.get(*h)) {
+            mass += rb.mass();
+            moment += rb.mass() * rb.center_of_mass();
+        }
+        let com = if mass > 0.0 {
+            moment / mass
+        } else {
+            Vec3::ZERO
+        };
+        self.state.com_m = com.to_array();
         for leg in LegId::ALL {
             for joint in Joint::ALL {
                 let s = &self.joints[leg.index()][joint.index()];
@@ -554,19 +643,42 @@ impl Physics {
             }
             let (collider, centre, radius) = self.feet[leg.index()];
             let mut contact = FootContact::default();
+            let mut normal = Vec3::ZERO;
             for pair in w.narrow_phase.contact_pairs_with(collider) {
                 if pair.has_any_active_contact() {
                     contact.on = true;
                     contact.normal_force_n += pair.total_impulse_magnitude() / self.dt;
+                    // The manifolds' normals point from the pair's first collider to its
+                    // second: from the ground into the foot when the ground is first.
+                    let sign = if pair.collider1 == collider {
+                        -1.0
+                    } else {
+                        1.0
+                    };
+                    for m in pair.manifolds() {
+                        normal += sign * m.data.normal;
+                    }
                 }
             }
+            contact.normal = normal.normalize_or_zero().to_array();
             if let Some(rb) = w.bodies.get(self.tibias[leg.index()]) {
                 let bottom = rb.position() * centre - Vec3::new(0.0, 0.0, radius);
                 let v = rb.velocity_at_point(bottom);
                 contact.slip_speed_m_s = (v.x * v.x + v.y * v.y).sqrt();
+                contact.point_m = bottom.to_array();
             }
             self.state.feet[leg.index()] = contact;
         }
+        let mut down = [Vector2::zeros(); 4];
+        let mut n = 0;
+        for foot in self.state.feet.iter().filter(|f| f.on) {
+            if let Some(slot) = down.get_mut(n) {
+                *slot = Vector2::new(foot.point_m[0], foot.point_m[1]);
+                n += 1;
+            }
+        }
+        self.state.support_margin_m =
+            SupportPolygon::hull(&down[..n]).margin(&Vector2::new(com.x, com.y));
     }
 }
 

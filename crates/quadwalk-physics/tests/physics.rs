@@ -152,3 +152,105 @@ fn a_load_beyond_stall_is_not_held() {
     assert!(h < h0 - 0.02, "held: {h0} -> {h}");
     // And at 1 g it stands (standing_holds_still).
 }
+
+#[test]
+fn standing_the_imu_reads_gravity_and_no_rotation_and_the_com_is_inside_the_feet() {
+    let mut p = standing();
+    p.advance(1.0);
+    let (mut accel, mut gyro) = ([0.0f32; 3], [0.0f32; 3]);
+    let n = 1000;
+    for _ in 0..n {
+        p.step();
+        for i in 0..3 {
+            accel[i] += p.state().imu.accel_m_s2[i] / n as f32;
+            gyro[i] += p.state().imu.gyro_rad_s[i] / n as f32;
+        }
+    }
+    let g = PhysicsParams::default().gravity_m_s2;
+    assert!(dist(accel, [0.0, 0.0, g]) < 0.05, "{accel:?}");
+    assert!(gyro.iter().all(|w| w.abs() < 0.005), "{gyro:?}");
+    // The noise is there: two samples differ.
+    let a = p.state().imu;
+    p.step();
+    assert_ne!(a, p.state().imu);
+    // The true COM over the feet, as the core's COM model says (within 1 cm).
+    let s = p.state();
+    let robot = Robot::default_robot();
+    let core =
+        quadwalk_physics::Trial::new(&robot, PhysicsParams::default(), 100, Default::default())
+            .unwrap()
+            .last()
+            .stability_margin_m;
+    assert!(s.support_margin_m > 0.05, "{}", s.support_margin_m);
+    assert!(
+        (s.support_margin_m - core).abs() < 0.01,
+        "{} vs core {core}",
+        s.support_margin_m
+    );
+    assert!(
+        s.feet
+            .iter()
+            .all(|f| (f.normal[2] - 1.0).abs() < 1e-3 && f.point_m[2].abs() < 2e-3)
+    );
+}
+
+#[test]
+fn with_the_outputs_off_the_servos_go_limp_and_the_body_falls() {
+    let mut p = standing();
+    p.advance(0.5);
+    let h = p.state().position_m[2];
+    p.set_outputs_enabled(false);
+    p.advance(1.0);
+    assert!(!p.state().outputs_enabled);
+    let low = p.state().position_m[2];
+    assert!(low < 0.5 * h, "{low} of {h}");
+    // Back on: the servos lift it again.
+    p.set_outputs_enabled(true);
+    p.advance(2.0);
+    assert!(
+        p.state().position_m[2] > 0.9 * h,
+        "{}",
+        p.state().position_m[2]
+    );
+}
+
+#[test]
+fn the_robot_stands_across_a_step_and_a_steep_slope_is_refused() {
+    use quadwalk_physics::{Feature, Terrain};
+    // The rear feet on the ground, the front ones on a 15 mm step.
+    let step = Terrain {
+        feature: Feature::Step { height_m: 0.015 },
+        direction_rad: 0.0,
+        start_m: 0.0,
+    };
+    let mut p = Physics::new(
+        &Robot::default_robot(),
+        PhysicsParams {
+            terrain: step,
+            ..PhysicsParams::default()
+        },
+    )
+    .unwrap();
+    p.advance(1.0);
+    let s = p.state();
+    let front: Vec<f32> = s.feet.iter().map(|f| f.point_m[2]).collect();
+    assert!(s.feet.iter().all(|f| f.on), "{:?}", s.feet);
+    assert!(
+        front.iter().filter(|z| (**z - 0.015).abs() < 3e-3).count() == 2,
+        "{front:?}"
+    );
+    assert_eq!(p.ground_height(0.1, 0.0), 0.015);
+    assert!(matches!(
+        Physics::new(
+            &Robot::default_robot(),
+            PhysicsParams {
+                terrain: Terrain {
+                    feature: Feature::Slope { angle_rad: 1.2 },
+                    ..step
+                },
+                ..PhysicsParams::default()
+            },
+        ),
+        Err(quadwalk_physics::PhysicsError::Terrain(_))
+    ));
+}
