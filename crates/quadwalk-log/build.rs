@@ -7,10 +7,11 @@
 use prost::Message;
 use std::path::PathBuf;
 
-const PROTOS: [&str; 3] = [
+const PROTOS: [&str; 4] = [
     "quadwalk/joint_commands.proto",
     "quadwalk/body_state.proto",
     "quadwalk/command.proto",
+    "quadwalk/physics.proto",
 ];
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -33,6 +33,15 @@ pub struct Args {
     /// Where a headless run writes its log.
     #[arg(long, value_name = "OUT", requires = "headless")]
     pub mcap: Option<PathBuf>,
+    /// Run the headless script on the physics simulation: the core's pulses drive simulated
+    /// hobby servos on a rigid-body robot (gravity, ground contact, the script's `[world]`);
+    /// the log gains /physics/state and /physics/verdict, and the verdict is printed.
+    #[arg(long, requires = "headless", conflicts_with = "serial")]
+    pub physics: bool,
+    /// With --physics: exit with code 1 when the robot falls (a fall is otherwise a result,
+    /// exit code 0).
+    #[arg(long, requires = "physics")]
+    pub fail_on_fall: bool,
     /// Write a PNG of the last tick of a headless run (needs a GPU; software Vulkan will do).
     #[arg(long, value_name = "PNG", requires = "headless")]
     pub screenshot: Option<PathBuf>,
@@ -282,6 +291,12 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         };
         let script = script::load(script_path, &robot.config).map_err(failure)?;
         let rate_hz = script_rate(&script, args.rate)?;
+        if let (Some(world), false) = (&script.world, args.physics) {
+            return Err(usage(format!(
+                "{}:{}: [world] describes the ground of a physics run: add --physics",
+                script.file, world.line
+            )));
+        }
         if let Some(port) = &args.serial {
             let port_probed = probed(port)?;
             let live = serve_foxglove(args, &log_robot, &robot.config)?;
@@ -317,6 +332,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             screenshot: args.screenshot.clone().map(|p| (p, size)),
             no_hud: args.no_hud,
             stop: &STOP,
+            physics: args.physics.then_some(&robot),
         };
         let summary = headless::run_live(&run, live).map_err(failure)?;
         println!(
@@ -330,6 +346,14 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         );
         if let Some(png) = &args.screenshot {
             println!("screenshot {}", png.display());
+        }
+        if let Some(verdict) = &summary.verdict {
+            println!("physics: {verdict}");
+            if args.fail_on_fall && !verdict.upright() {
+                return Err(Failure::Runtime(format!(
+                    "--fail-on-fall: the robot fell: {verdict}"
+                )));
+            }
         }
         return Ok(());
     }

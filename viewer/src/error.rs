@@ -7,6 +7,10 @@ use std::path::PathBuf;
 /// Anything that can stop a viewer run.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
+    /// The robot could not be built as a physics simulation (a collision shape it does not
+    /// model, a bad parameter).
+    #[error("--physics: {0}")]
+    Physics(String),
     /// Writing a log (a full disk, a file that cannot be made).
     #[error(transparent)]
     Log(#[from] quadwalk_log::LogError),
@@ -107,7 +111,8 @@ impl Error {
             | Error::Replay { .. }
             | Error::EmptyLog { .. }
             | Error::BadLog(_)
-            | Error::Foxglove(_) => true,
+            | Error::Foxglove(_)
+            | Error::Physics(_) => true,
             Error::Robot(e) => e.is_usage(),
             Error::Log(_)
             | Error::File { .. }

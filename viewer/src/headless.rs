@@ -6,12 +6,13 @@
 
 use crate::logio::{self, LogRobot};
 use crate::script::Script;
-use crate::sources::sim::Sim;
+use crate::sources::physics::{self, PhysicsSim};
+use crate::sources::sim::{self as sim_clock, Sim};
 use crate::ui::hud::HudInfo;
 use crate::ui::scene::{BodyView, Trails};
 use crate::ui::still::{self, StillRenderer};
 use crate::ui::telemetry::History;
-use quadwalk_core::{Command, Steering};
+use quadwalk_core::{Command, Steering, TickOutput};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -35,6 +36,31 @@ pub struct HeadlessRun<'a> {
     pub no_hud: bool,
     /// Set by Ctrl-C: stop early, finish the log.
     pub stop: &'a AtomicBool,
+    /// Run on the physics simulation of this robot (its configuration replaced by the
+    /// script's), the core's pulses driving the simulated servos.
+    pub physics: Option<&'a quadwalk_model::Robot>,
+}
+
+/// Where the ticks come from: the core alone, or the core driving the physics.
+enum Stepper {
+    Kinematic(Box<Sim>),
+    Physics(Box<PhysicsSim>),
+}
+
+impl Stepper {
+    fn step(&mut self, command: &Command) -> TickOutput {
+        match self {
+            Stepper::Kinematic(sim) => *sim.step(command),
+            Stepper::Physics(p) => *p.step(command),
+        }
+    }
+
+    fn last(&self) -> &TickOutput {
+        match self {
+            Stepper::Kinematic(sim) => sim.last(),
+            Stepper::Physics(p) => p.last(),
+        }
+    }
 }
 
 /// What a headless run did.
@@ -48,6 +74,8 @@ pub struct Summary {
     pub distance_m: f32,
     /// Wall time, seconds.
     pub wall_s: f64,
+    /// On the physics: the run's verdict (also in the log's `/physics/verdict`).
+    pub verdict: Option<quadwalk_physics::Verdict>,
 }
 
 /// Runs a script headless.
@@ -62,8 +90,24 @@ pub fn run_live(
     live: Option<logio::LiveLog>,
 ) -> Result<Summary, crate::Error> {
     let script = run.script;
-    let mut sim = Sim::new(script.config, run.rate_hz)?;
-    let mut log = logio::TickLog::create(run.mcap, run.robot, &script.config)?;
+    // The kinematic clock checks the rate for both.
+    let sim = Sim::new(script.config, run.rate_hz)?;
+    let (mut stepper, mut log) = match run.physics {
+        None => (
+            Stepper::Kinematic(Box::new(sim)),
+            logio::TickLog::create(run.mcap, run.robot, &script.config)?,
+        ),
+        Some(robot) => {
+            let mut robot = robot.clone();
+            robot.config = script.config;
+            let params = physics::params(script.world.as_ref());
+            let p = PhysicsSim::new(&robot, params, run.rate_hz)?;
+            (
+                Stepper::Physics(Box::new(p)),
+                logio::TickLog::create_physics(run.mcap, run.robot, &script.config)?,
+            )
+        }
+    };
     let paced = live.is_some();
     log.serve(live);
     let planned = script.ticks(run.rate_hz);
@@ -81,7 +125,8 @@ pub fn run_live(
     let wants_picture = run.screenshot.is_some();
     let mut trails = Trails::new(400);
     let mut history = History::new(10.0);
-    let start = sim.last().world_from_body.translation.vector;
+    let start = stepper.last().world_from_body.translation.vector;
+    let time_ns = |tick| sim_clock::tick_time_ns(tick, run.rate_hz);
     let started = Instant::now();
     let mut ticks = 0;
     for i in 0..planned {
@@ -94,11 +139,14 @@ pub fn run_live(
             std::thread::sleep(due.saturating_duration_since(Instant::now()));
         }
         let command = script.command_at(t_s);
-        let out = *sim.step(&command);
-        log.record(sim.tick_time_ns(out.tick), &command, &out)?;
+        let out = stepper.step(&command);
+        log.record(time_ns(out.tick), &command, &out)?;
+        if let Stepper::Physics(p) = &stepper {
+            log.record_physics(time_ns(out.tick), &p.state_message())?;
+        }
         if wants_picture {
             trails.push(&BodyView::from(&out));
-            history.push(sim.time_s(), &out);
+            history.push(sim_clock::tick_time_s(out.tick, run.rate_hz), &out);
         }
         ticks += 1;
         if ticks % 256 == 0 {
@@ -106,18 +154,21 @@ pub fn run_live(
         }
     }
     bar.finish_and_clear();
+    let out = *stepper.last();
+    let verdict = match &stepper {
+        Stepper::Kinematic(_) => None,
+        Stepper::Physics(p) => {
+            let verdict = p.verdict();
+            log.record_verdict(time_ns(out.tick), &physics::verdict_message(&verdict))?;
+            Some(verdict)
+        }
+    };
     log.finish()?;
-    let out = *sim.last();
+    let time_s = sim_clock::tick_time_s(out.tick, run.rate_hz);
     if let Some((path, size)) = &run.screenshot {
         let log_line = format!("wrote {}", run.mcap.display());
         let source = format!("script {}", run.script_name);
-        let info = HudInfo::offscreen(
-            &out,
-            &history,
-            (sim.time_s(), run.rate_hz),
-            &source,
-            &log_line,
-        );
+        let info = HudInfo::offscreen(&out, &history, (time_s, run.rate_hz), &source, &log_line);
         let hud = if run.no_hud { None } else { Some(&info) };
         still::screenshot(path, *size, &out, &trails, hud)?;
     }
@@ -126,6 +177,7 @@ pub fn run_live(
         planned,
         distance_m: (out.world_from_body.translation.vector - start).xy().norm(),
         wall_s: started.elapsed().as_secs_f64(),
+        verdict,
     })
 }
 

@@ -17,7 +17,9 @@ use quadwalk_core::{
     RobotConfig, SupportPolygon, TickOutput, UnitQuaternion, Vector2, Vector3, forward_kinematics,
 };
 use quadwalk_log::live::LiveServer;
-use quadwalk_log::{EventLevel, LogReader, Recorder, RobotInfo, TickRecord, proto};
+use quadwalk_log::{
+    EventLevel, LogReader, Recorder, RecorderOptions, RobotInfo, TickRecord, proto,
+};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 
@@ -124,6 +126,28 @@ pub struct TickLog {
 impl TickLog {
     /// Creates the log at `path` (and its folder).
     pub fn create(path: &Path, robot: &LogRobot, config: &RobotConfig) -> Result<TickLog, Error> {
+        TickLog::create_with(path, robot, config, RecorderOptions::default())
+    }
+
+    /// Creates the log of a run on the physics at `path`: with the physics channels.
+    pub fn create_physics(
+        path: &Path,
+        robot: &LogRobot,
+        config: &RobotConfig,
+    ) -> Result<TickLog, Error> {
+        let options = RecorderOptions {
+            physics: true,
+            ..RecorderOptions::default()
+        };
+        TickLog::create_with(path, robot, config, options)
+    }
+
+    fn create_with(
+        path: &Path,
+        robot: &LogRobot,
+        config: &RobotConfig,
+        options: RecorderOptions,
+    ) -> Result<TickLog, Error> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|source| Error::File {
                 path: dir.to_owned(),
@@ -131,7 +155,7 @@ impl TickLog {
                 source,
             })?;
         }
-        let recorder = Recorder::create(path, &robot.info(), config)?;
+        let recorder = Recorder::create_with_options(path, &robot.info(), config, options)?;
         Ok(TickLog {
             recorder,
             last_command: None,
@@ -160,6 +184,17 @@ impl TickLog {
             self.last_command = Some(*command);
         }
         Ok(self.recorder.record_tick(at_ns, tick)?)
+    }
+
+    /// Records what the physics measured at `at_ns` (a log made by
+    /// [`TickLog::create_physics`]).
+    pub fn record_physics(&mut self, at_ns: u64, state: &proto::PhysicsState) -> Result<(), Error> {
+        Ok(self.recorder.record_physics(at_ns, state)?)
+    }
+
+    /// Records a run's verdict at `at_ns` (a log made by [`TickLog::create_physics`]).
+    pub fn record_verdict(&mut self, at_ns: u64, verdict: &proto::Verdict) -> Result<(), Error> {
+        Ok(self.recorder.record_verdict(at_ns, verdict)?)
     }
 
     /// Records `event` at `at_ns` (and sends it to Foxglove when serving).

@@ -13,6 +13,10 @@
 //! [[command]]
 //! t = 20.0
 //! action = "stand"           # "stand", "home" or "walk" (the default)
+//! [world]                    # optional, for --physics runs only
+//! friction = 0.8             # ground friction coefficient
+//! slope = { angle = 0.1745, start = 0.3, direction = 0.0 }   # or step = { height = 0.015 },
+//!                            # or rough = { height = 0.01, seed = 1, cell = 0.05, length = 2, width = 1 }
 //! ```
 //!
 //! Each `[[command]]` changes the running command at time `t`: `gait` switches the gait, `steer`
@@ -58,6 +62,22 @@ pub struct Script {
     pub settings: Vec<Setting>,
     /// The timed commands, in time order, each the full command from its time on.
     pub commands: Vec<TimedCommand>,
+    /// The script's `[world]`, for runs on the physics.
+    pub world: Option<World>,
+}
+
+/// A script's `[world]`: the ground of a run on the physics. Lengths in metres, angles in
+/// radians; `start` is the feature's distance ahead of the robot's start along `direction`
+/// (radians from the world's x axis, the robot's forward at the start): both default to 0.3 m
+/// and 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct World {
+    /// The ground's friction coefficient, when the script sets it.
+    pub friction: Option<f32>,
+    /// The terrain (flat when the table names none).
+    pub terrain: quadwalk_physics::Terrain,
+    /// The table's line.
+    pub line: usize,
 }
 
 /// One key of a script's `[settings]`.
@@ -143,6 +163,119 @@ struct RawScript {
     settings: Option<Spanned<RawSettings>>,
     #[serde(default)]
     command: Vec<Spanned<RawCommand>>,
+    world: Option<Spanned<RawWorld>>,
+}
+
+/// A terrain feature's start line (defaults: 0.3 m ahead, direction 0).
+const DEFAULT_FEATURE_START_M: f32 = 0.3;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawWorld {
+    friction: Option<Spanned<f32>>,
+    slope: Option<Spanned<RawSlope>>,
+    step: Option<Spanned<RawStep>>,
+    rough: Option<Spanned<RawRough>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSlope {
+    angle: f32,
+    start: Option<f32>,
+    direction: Option<f32>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStep {
+    height: f32,
+    start: Option<f32>,
+    direction: Option<f32>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRough {
+    height: f32,
+    seed: Option<u64>,
+    cell: Option<f32>,
+    length: Option<f32>,
+    width: Option<f32>,
+    start: Option<f32>,
+    direction: Option<f32>,
+}
+
+impl RawWorld {
+    /// The world, or the offset and message of its first problem.
+    fn world(&self) -> Result<(Option<f32>, quadwalk_physics::Terrain), (usize, String)> {
+        use quadwalk_physics::{Feature, Terrain};
+        let mut features = Vec::new();
+        let place = |start: Option<f32>, direction: Option<f32>, feature| Terrain {
+            feature,
+            direction_rad: direction.unwrap_or(0.0),
+            start_m: start.unwrap_or(DEFAULT_FEATURE_START_M),
+        };
+        if let Some(s) = &self.slope {
+            let r = s.get_ref();
+            let feature = Feature::Slope { angle_rad: r.angle };
+            features.push((
+                s.span().start,
+                "slope",
+                place(r.start, r.direction, feature),
+            ));
+        }
+        if let Some(s) = &self.step {
+            let r = s.get_ref();
+            let feature = Feature::Step { height_m: r.height };
+            features.push((s.span().start, "step", place(r.start, r.direction, feature)));
+        }
+        if let Some(s) = &self.rough {
+            let r = s.get_ref();
+            let feature = Feature::Rough {
+                seed: r.seed.unwrap_or(0),
+                height_m: r.height,
+                cell_m: r.cell.unwrap_or(0.05),
+                length_m: r.length.unwrap_or(2.0),
+                width_m: r.width.unwrap_or(1.0),
+            };
+            features.push((
+                s.span().start,
+                "rough",
+                place(r.start, r.direction, feature),
+            ));
+        }
+        features.sort_by_key(|(at, _, _)| *at);
+        if let [_, (at, name, _), ..] = features.as_slice() {
+            return Err((
+                *at,
+                format!("world.{name}: a world has one of slope, step, rough"),
+            ));
+        }
+        let terrain = match features.first() {
+            None => Terrain::FLAT,
+            Some((at, name, terrain)) => {
+                terrain
+                    .validate()
+                    .map_err(|e| (*at, format!("world.{name}: {e}")))?;
+                *terrain
+            }
+        };
+        let friction = match &self.friction {
+            None => None,
+            Some(f) => {
+                let v = *f.get_ref();
+                if !(v.is_finite() && (0.0..=2.0).contains(&v)) {
+                    return Err((
+                        f.span().start,
+                        format!("world.friction must be in [0, 2], not {v}"),
+                    ));
+                }
+                Some(v)
+            }
+        };
+        Ok((friction, terrain))
+    }
 }
 
 #[derive(Deserialize)]
@@ -564,6 +697,17 @@ pub fn parse(text: &str, file: &str, base: &RobotConfig) -> Result<Script, Scrip
             command: current,
         });
     }
+    let world = match &raw.world {
+        None => None,
+        Some(w) => {
+            let (friction, terrain) = w.get_ref().world().map_err(|(at, m)| err(at, m))?;
+            Some(World {
+                friction,
+                terrain,
+                line: line_of(text, w.span().start),
+            })
+        }
+    };
     Ok(Script {
         file: file.to_owned(),
         duration_s,
@@ -572,6 +716,7 @@ pub fn parse(text: &str, file: &str, base: &RobotConfig) -> Result<Script, Scrip
         config,
         settings,
         commands,
+        world,
     })
 }
 
@@ -680,7 +825,7 @@ action = "stand"           # or "home"
     fn unknown_keys_are_rejected_everywhere() {
         check_err(
             "duration = 1.0\nspeed = 3\n",
-            "s.toml:2: unknown field `speed`, expected one of `duration`, `rate`, `settings`, `command`",
+            "s.toml:2: unknown field `speed`, expected one of `duration`, `rate`, `settings`, `command`, `world`",
         );
         check_err(
             "duration = 1.0\n[settings]\nstance = 0.8\n",
@@ -835,5 +980,48 @@ action = "stand"           # or "home"
         assert_eq!(line_of("a\nb\nc", 0), 1);
         assert_eq!(line_of("a\nb\nc", 2), 2);
         assert_eq!(line_of("a\nb\nc", 99), 3);
+    }
+
+    #[test]
+    fn a_world_table_sets_the_terrain_and_friction() {
+        use quadwalk_physics::{Feature, Terrain};
+        let s = ok("duration = 5.0\n[world]\nfriction = 0.5\nslope = { angle = 0.1745 }\n");
+        let w = s.world.unwrap();
+        assert_eq!(w.friction, Some(0.5));
+        assert_eq!(w.line, 2);
+        assert_eq!(
+            w.terrain,
+            Terrain {
+                feature: Feature::Slope { angle_rad: 0.1745 },
+                direction_rad: 0.0,
+                start_m: 0.3
+            }
+        );
+        let s = ok("duration = 5.0\n[world]\nrough = { height = 0.01, seed = 4, start = 1.0 }\n");
+        assert!(matches!(
+            s.world.unwrap().terrain.feature,
+            Feature::Rough { seed: 4, .. }
+        ));
+        assert_eq!(ok("duration = 5.0\n").world, None);
+    }
+
+    #[test]
+    fn a_bad_world_names_its_line() {
+        check_err(
+            "duration = 5.0\n[world]\nslope = { angle = 0.1 }\nstep = { height = 0.01 }\n",
+            "s.toml:4: world.step: a world has one of slope, step, rough",
+        );
+        check_err(
+            "duration = 5.0\n[world]\nstep = { height = 0.5 }\n",
+            "s.toml:3: world.step: a step's height must be within ±0.2 m",
+        );
+        check_err(
+            "duration = 5.0\n[world]\nfriction = -1\n",
+            "s.toml:3: world.friction must be in [0, 2], not -1",
+        );
+        check_err(
+            "duration = 5.0\n[world]\nslope = { angel = 0.1 }\n",
+            "s.toml:3: unknown field `angel`, expected one of `angle`, `start`, `direction`",
+        );
     }
 }

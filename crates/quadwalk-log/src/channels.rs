@@ -13,7 +13,7 @@ use std::borrow::Cow;
 /// The version of the log's contract: the channels and the `.proto` messages. It moves with
 /// every change of a message (the test `the_schemas_are_those_of_this_log_version` holds the
 /// descriptors' fingerprint of each version) and is written into every log's metadata.
-pub const LOG_VERSION: u32 = 2;
+pub const LOG_VERSION: u32 = 3;
 
 /// `message_encoding` of the protobuf channels.
 pub const MESSAGE_ENCODING: &str = "protobuf";
@@ -140,6 +140,26 @@ pub const ROBOT_DESCRIPTION: ChannelSpec = ChannelSpec {
     source: Source::Ros2String,
 };
 
+/// `/physics/state`: in runs on the physics simulation, every control tick, what the physics
+/// measured at the tick's last physics step ([`crate::proto::PhysicsState`]). Since version 3.
+pub const PHYSICS_STATE: ChannelSpec = ChannelSpec {
+    topic: "/physics/state",
+    schema_name: "quadwalk.PhysicsState",
+    source: Source::Quadwalk,
+};
+
+/// `/physics/verdict`: in runs on the physics simulation, once at the end, the run's verdict
+/// ([`crate::proto::Verdict`]). Since version 3.
+pub const PHYSICS_VERDICT: ChannelSpec = ChannelSpec {
+    topic: "/physics/verdict",
+    schema_name: "quadwalk.Verdict",
+    source: Source::Quadwalk,
+};
+
+/// The channels of a run on the physics, registered beside [`CHANNELS`] when the recorder is
+/// asked for them ([`crate::RecorderOptions::physics`]).
+pub const PHYSICS_CHANNELS: [ChannelSpec; 2] = [PHYSICS_STATE, PHYSICS_VERDICT];
+
 /// Where each channel is in [`CHANNELS`] (the recorder's and the live server's arrays of
 /// channels are in that order).
 pub(crate) mod index {
@@ -150,6 +170,10 @@ pub(crate) mod index {
     pub const COMMAND: usize = 4;
     pub const EVENTS: usize = 5;
     pub const ROBOT_DESCRIPTION: usize = 6;
+    /// In [`super::PHYSICS_CHANNELS`].
+    pub const PHYSICS_STATE: usize = 0;
+    /// In [`super::PHYSICS_CHANNELS`].
+    pub const PHYSICS_VERDICT: usize = 1;
 }
 
 /// Every channel, in the order the recorder registers them.
@@ -186,11 +210,13 @@ mod tests {
         assert_eq!(CHANNELS[index::COMMAND], COMMAND);
         assert_eq!(CHANNELS[index::EVENTS], EVENTS);
         assert_eq!(CHANNELS[index::ROBOT_DESCRIPTION], ROBOT_DESCRIPTION);
+        assert_eq!(PHYSICS_CHANNELS[index::PHYSICS_STATE], PHYSICS_STATE);
+        assert_eq!(PHYSICS_CHANNELS[index::PHYSICS_VERDICT], PHYSICS_VERDICT);
     }
 
     #[test]
     fn every_schema_defines_its_message() {
-        for spec in CHANNELS {
+        for spec in CHANNELS.into_iter().chain(PHYSICS_CHANNELS) {
             if spec.schema_encoding() != SCHEMA_ENCODING {
                 continue;
             }
@@ -203,7 +229,7 @@ mod tests {
     /// that changes without [`LOG_VERSION`] moving fails this test. When you change a
     /// `.proto` file, move `LOG_VERSION`, add its fingerprint here and say in the crate
     /// README what changed; keep the earlier lines, they are the history of the contract.
-    const FINGERPRINTS: [(u32, u64); 1] = [(2, 0xc15d_3d3a_cd74_d615)];
+    const FINGERPRINTS: [(u32, u64); 2] = [(2, 0xc15d_3d3a_cd74_d615), (3, 0xf6bb_d8d4_edff_94d8)];
 
     fn fnv1a(bytes: &[u8]) -> u64 {
         bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
@@ -214,7 +240,7 @@ mod tests {
     #[test]
     fn the_schemas_are_those_of_this_log_version() {
         let mut all = Vec::new();
-        for spec in CHANNELS {
+        for spec in CHANNELS.into_iter().chain(PHYSICS_CHANNELS) {
             all.extend_from_slice(spec.topic.as_bytes());
             all.extend_from_slice(spec.schema_name.as_bytes());
             all.extend_from_slice(spec.schema_encoding().as_bytes());

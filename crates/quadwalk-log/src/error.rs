@@ -7,6 +7,12 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum LogError {
+    /// A physics message for a recorder created without the physics channels.
+    #[error("{}: this log has no physics channels (RecorderOptions::physics)", path.display())]
+    NoPhysics {
+        /// The log file.
+        path: PathBuf,
+    },
     /// The operating system refused a read or a write.
     #[error("{}: {source}", path.display())]
     Io {

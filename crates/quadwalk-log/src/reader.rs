@@ -142,6 +142,18 @@ impl LogMessage for FrameTransforms {
     }
 }
 
+impl LogMessage for proto::PhysicsState {
+    fn decode_message(_: u32, data: &[u8]) -> Result<Self, String> {
+        Self::decode(data).map_err(|e| e.to_string())
+    }
+}
+
+impl LogMessage for proto::Verdict {
+    fn decode_message(_: u32, data: &[u8]) -> Result<Self, String> {
+        Self::decode(data).map_err(|e| e.to_string())
+    }
+}
+
 /// The raw bytes of a message, as written.
 impl LogMessage for Vec<u8> {
     fn decode_message(_: u32, data: &[u8]) -> Result<Self, String> {

@@ -10,11 +10,12 @@
 //! follows orders; batches come back for reuse, so steady-state recording allocates nothing.
 
 use crate::channels::index::{
-    BODY_STATE, COMMAND, EVENTS, JOINT_COMMANDS, ROBOT_DESCRIPTION, TF, TF_STATIC,
+    BODY_STATE, COMMAND, EVENTS, JOINT_COMMANDS, PHYSICS_STATE, PHYSICS_VERDICT, ROBOT_DESCRIPTION,
+    TF, TF_STATIC,
 };
 use crate::channels::{
-    CHANNELS, LOG_VERSION, METADATA_CALIBRATION, METADATA_LOG_VERSION, METADATA_NAME,
-    METADATA_ROBOT_NAME, METADATA_SOFTWARE_VERSION,
+    CHANNELS, ChannelSpec, LOG_VERSION, METADATA_CALIBRATION, METADATA_LOG_VERSION, METADATA_NAME,
+    METADATA_ROBOT_NAME, METADATA_SOFTWARE_VERSION, PHYSICS_CHANNELS,
 };
 use crate::encode::{EventLevel, TickMessages};
 use crate::error::LogError;
@@ -60,6 +61,9 @@ pub struct RecorderOptions {
     /// Batches of serialised messages the writer thread may lag behind before a record call
     /// waits for it (each holds up to 64 KiB, about 0.1 s at 100 Hz). Default: 32.
     pub queue_batches: usize,
+    /// Also register the physics channels ([`PHYSICS_CHANNELS`]) for
+    /// [`Recorder::record_physics`] and [`Recorder::record_verdict`]. Default: false.
+    pub physics: bool,
 }
 
 impl Default for RecorderOptions {
@@ -69,6 +73,7 @@ impl Default for RecorderOptions {
             max_chunk_bytes: 8 << 20,
             zstd_level: 9,
             queue_batches: 32,
+            physics: false,
         }
     }
 }
@@ -142,6 +147,8 @@ pub struct Recorder {
     worker: Option<Worker>,
     flushed: Arc<AtomicU64>,
     channels: [Channel; CHANNELS.len()],
+    /// The physics channels, when registered.
+    physics: Option<[Channel; PHYSICS_CHANNELS.len()]>,
     /// The robot description, until it is written before the first message.
     urdf: Option<String>,
     batch: Batch,
@@ -208,8 +215,7 @@ impl Recorder {
             })
             .map_err(mcap_err)?;
 
-        let mut channels = [Channel { id: 0, sequence: 0 }; CHANNELS.len()];
-        for (slot, spec) in channels.iter_mut().zip(CHANNELS) {
+        let mut register = |spec: ChannelSpec| -> Result<Channel, LogError> {
             let schema = writer
                 .add_schema(
                     spec.schema_name,
@@ -217,7 +223,7 @@ impl Recorder {
                     &spec.schema_data(),
                 )
                 .map_err(mcap_err)?;
-            slot.id = writer
+            let id = writer
                 .add_channel(
                     schema,
                     spec.topic,
@@ -225,7 +231,21 @@ impl Recorder {
                     &BTreeMap::new(),
                 )
                 .map_err(mcap_err)?;
+            Ok(Channel { id, sequence: 0 })
+        };
+        let mut channels = [Channel { id: 0, sequence: 0 }; CHANNELS.len()];
+        for (slot, spec) in channels.iter_mut().zip(CHANNELS) {
+            *slot = register(spec)?;
         }
+        let physics = if options.physics {
+            let mut physics = [Channel { id: 0, sequence: 0 }; PHYSICS_CHANNELS.len()];
+            for (slot, spec) in physics.iter_mut().zip(PHYSICS_CHANNELS) {
+                *slot = register(spec)?;
+            }
+            Some(physics)
+        } else {
+            None
+        };
         let messages = TickMessages::new(&config.geometry);
 
         let flushed = Arc::new(AtomicU64::new(0));
@@ -249,6 +269,7 @@ impl Recorder {
             }),
             flushed,
             channels,
+            physics,
             urdf: Some(robot.urdf.to_string()),
             batch: Batch::with_capacity(),
             messages,
@@ -311,6 +332,44 @@ impl Recorder {
         let msg = crate::encode::event(time_ns, level, source, text);
         let channel = &mut self.channels[EVENTS];
         self.chunk_bytes += append(&mut self.batch, channel, time_ns, &msg);
+        self.after_write()
+    }
+
+    /// Records what the physics measured at `time_ns` on `/physics/state` (a recorder created
+    /// with [`RecorderOptions::physics`]; [`LogError::NoPhysics`] otherwise).
+    pub fn record_physics(
+        &mut self,
+        time_ns: u64,
+        state: &proto::PhysicsState,
+    ) -> Result<(), LogError> {
+        self.record_on_physics(PHYSICS_STATE, time_ns, state)
+    }
+
+    /// Records the run's verdict at `time_ns` on `/physics/verdict` (as
+    /// [`Recorder::record_physics`]).
+    pub fn record_verdict(
+        &mut self,
+        time_ns: u64,
+        verdict: &proto::Verdict,
+    ) -> Result<(), LogError> {
+        self.record_on_physics(PHYSICS_VERDICT, time_ns, verdict)
+    }
+
+    fn record_on_physics(
+        &mut self,
+        index: usize,
+        time_ns: u64,
+        msg: &impl Message,
+    ) -> Result<(), LogError> {
+        if self.physics.is_none() {
+            return Err(LogError::NoPhysics {
+                path: self.path.clone(),
+            });
+        }
+        self.before_write(time_ns)?;
+        if let Some(channel) = self.physics.as_mut().and_then(|p| p.get_mut(index)) {
+            self.chunk_bytes += append(&mut self.batch, channel, time_ns, msg);
+        }
         self.after_write()
     }
 

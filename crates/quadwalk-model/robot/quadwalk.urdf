@@ -30,8 +30,8 @@
   <link name="base_link">
     <inertial>
       <origin xyz="-0.02 0 0" rpy="0 0 0"/>
-      <mass value="0.32"/>
-      <inertia ixx="0.0003437" ixy="0" ixz="0" iyy="0.002629" iyz="0" izz="0.002907"/>
+      <mass value="0.63"/>
+      <inertia ixx="0.0006767" ixy="0" ixz="0" iyy="0.005175" iyz="0" izz="0.005723"/>
     </inertial>
     <visual name="body">
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -53,8 +53,8 @@
   <link name="lf_coax_link">
     <inertial>
       <origin xyz="0 0.035 0" rpy="0 0 0"/>
-      <mass value="0.03"/>
-      <inertia ixx="0.00001372" ixy="0" ixz="0" iyy="0.00000294" iyz="0" izz="0.00001372"/>
+      <mass value="0.08"/>
+      <inertia ixx="0.00003659" ixy="0" ixz="0" iyy="0.00000784" iyz="0" izz="0.00003659"/>
     </inertial>
     <visual name="coax_servo">
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -84,8 +84,8 @@
   <link name="lf_femur_link">
     <inertial>
       <origin xyz="0 0 -0.05325" rpy="0 0 0"/>
-      <mass value="0.035"/>
-      <inertia ixx="0.00003434" ixy="0" ixz="0" iyy="0.00003434" iyz="0" izz="0.00000252"/>
+      <mass value="0.09"/>
+      <inertia ixx="0.00008831" ixy="0" ixz="0" iyy="0.00008831" iyz="0" izz="0.00000648"/>
     </inertial>
     <visual name="hip">
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -115,8 +115,8 @@
   <link name="lf_tibia_link">
     <inertial>
       <origin xyz="0 0 -0.068" rpy="0 0 0"/>
-      <mass value="0.015"/>
-      <inertia ixx="0.00002336" ixy="0" ixz="0" iyy="0.00002336" iyz="0" izz="0.00000048"/>
+      <mass value="0.02"/>
+      <inertia ixx="0.00003115" ixy="0" ixz="0" iyy="0.00003115" iyz="0" izz="0.00000064"/>
     </inertial>
     <visual name="knee">
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -164,8 +164,8 @@
   <link name="rf_coax_link">
     <inertial>
       <origin xyz="0 -0.035 0" rpy="0 0 0"/>
-      <mass value="0.03"/>
-      <inertia ixx="0.00001372" ixy="0" ixz="0" iyy="0.00000294" iyz="0" izz="0.00001372"/>
+      <mass value="0.08"/>
+      <inertia ixx="0.00003659" ixy="0" ixz="0" iyy="0.00000784" iyz="0" izz="0.00003659"/>
     </inertial>
     <visual name="coax_servo">
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -195,8 +195,8 @@
   <link name="rf_femur_link">
     <inertial>
       <origin xyz="0 0 -0.05325" rpy="0 0 0"/>
-      <mass value="0.035"/>
-      <inertia ixx="0.00003434" ixy="0" ixz="0" iyy="0.00003434" iyz="0" izz="0.00000252"/>
+      <mass value="0.09"/>
+      <inertia ixx="0.00008831" ixy="0" ixz="0" iyy="0.00008831" iyz="0" izz="0.00000648"/>
     </inertial>
     <visual name="hip">
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -226,8 +226,8 @@
   <link name="rf_tibia_link">
     <inertial>
       <origin xyz="0 0 -0.068" rpy="0 0 0"/>
-      <mass value="0.015"/>
-      <inertia ixx="0.00002336" ixy="0" ixz="0" iyy="0.00002336" iyz="0" izz="0.00000048"/>
+      <mass value="0.02"/>
+      <inertia ixx="0.00003115" ixy="0" ixz="0" iyy="0.00003115" iyz="0" izz="0.00000064"/>
     </inertial>
     <visual name="knee">
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -275,8 +275,8 @@
   <link name="lr_coax_link">
     <inertial>
       <origin xyz="0 0.035 0" rpy="0 0 0"/>
-      <mass value="0.03"/>
-      <inertia ixx="0.00001372" ixy="0" ixz="0" iyy="0.00000294" iyz="0" izz="0.00001372"/>
+      <mass value="0.08"/>
+      <inertia ixx="0.00003659" ixy="0" ixz="0" iyy="0.00000784" iyz="0" izz="0.00003659"/>
     </inertial>
     <visual name="coax_servo">
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -306,8 +306,8 @@
   <link name="lr_femur_link">
     <inertial>
       <origin xyz="0 0 -0.05325" rpy="0 0 0"/>
-      <mass value="0.035"/>
-      <inertia ixx="0.00003434" ixy="0" ixz="0" iyy="0.00003434" iyz="0" izz="0.00000252"/>
+      <mass value="0.09"/>
+      <inertia ixx="0.00008831" ixy="0" ixz="0" iyy="0.00008831" iyz="0" izz="0.00000648"/>
     </inertial>
     <visual name="hip">
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -337,8 +337,8 @@
   <link name="lr_tibia_link">
     <inertial>
       <origin xyz="0 0 -0.068" rpy="0 0 0"/>
-      <mass value="0.015"/>
-      <inertia ixx="0.00002336" ixy="0" ixz="0" iyy="0.00002336" iyz="0" izz="0.00000048"/>
+      <mass value="0.02"/>
+      <inertia ixx="0.00003115" ixy="0" ixz="0" iyy="0.00003115" iyz="0" izz="0.00000064"/>
     </inertial>
     <visual name="knee">
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -386,8 +386,8 @@
   <link name="rr_coax_link">
     <inertial>
       <origin xyz="0 -0.035 0" rpy="0 0 0"/>
-      <mass value="0.03"/>
-      <inertia ixx="0.00001372" ixy="0" ixz="0" iyy="0.00000294" iyz="0" izz="0.00001372"/>
+      <mass value="0.08"/>
+      <inertia ixx="0.00003659" ixy="0" ixz="0" iyy="0.00000784" iyz="0" izz="0.00003659"/>
     </inertial>
     <visual name="coax_servo">
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -417,8 +417,8 @@
   <link name="rr_femur_link">
     <inertial>
       <origin xyz="0 0 -0.05325" rpy="0 0 0"/>
-      <mass value="0.035"/>
-      <inertia ixx="0.00003434" ixy="0" ixz="0" iyy="0.00003434" iyz="0" izz="0.00000252"/>
+      <mass value="0.09"/>
+      <inertia ixx="0.00008831" ixy="0" ixz="0" iyy="0.00008831" iyz="0" izz="0.00000648"/>
     </inertial>
     <visual name="hip">
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -448,8 +448,8 @@
   <link name="rr_tibia_link">
     <inertial>
       <origin xyz="0 0 -0.068" rpy="0 0 0"/>
-      <mass value="0.015"/>
-      <inertia ixx="0.00002336" ixy="0" ixz="0" iyy="0.00002336" iyz="0" izz="0.00000048"/>
+      <mass value="0.02"/>
+      <inertia ixx="0.00003115" ixy="0" ixz="0" iyy="0.00003115" iyz="0" izz="0.00000064"/>
     </inertial>
     <visual name="knee">
       <origin xyz="0 0 0" rpy="0 0 0"/>

@@ -57,7 +57,7 @@ fn check_prints_a_summary() {
         assert!(text.starts_with("robot: quadwalk"), "{text}");
         assert!(text.contains("282.0 mm long x 78.0 mm wide"), "{text}");
         assert!(text.contains("femur 106.5, tibia 136.0 mm"), "{text}");
-        assert!(text.contains("640 g total"), "{text}");
+        assert!(text.contains("1390 g total"), "{text}");
         assert!(text.contains("rr_tibia"), "{text}");
         assert!(!text.contains("warning"), "{text}");
         assert!(text.ends_with("ok\n"), "{text}");

@@ -230,19 +230,19 @@ fn masses() {
     let bad = replace_after(
         URDF,
         &link("rf_tibia_link"),
-        "<mass value=\"0.015\"/>",
         "<mass value=\"0.02\"/>",
+        "<mass value=\"0.025\"/>",
     );
     check(
         &urdf_error(&bad),
         URDF_NAME,
         Some(line),
-        "mass (kg) 0.02 differs",
+        "mass (kg) 0.025 differs",
     );
     let bad = replace_after(
         URDF,
         &link("rf_tibia_link"),
-        "<mass value=\"0.015\"/>",
+        "<mass value=\"0.02\"/>",
         "<mass value=\"-1\"/>",
     );
     check(

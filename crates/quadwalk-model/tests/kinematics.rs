@@ -71,8 +71,10 @@ fn angle_map(angles: &[JointAngles; 4]) -> HashMap<String, f64> {
     map
 }
 
+/// The default robot's URDF against the default robot's configuration (its geometry is the
+/// seed's, its masses the mass budget of the model's README).
 fn check_chain(robot: &urdf_rs::Robot, angles: &[JointAngles; 4]) {
-    check_chain_of(&RobotConfig::SEED, robot, angles);
+    check_chain_of(&Robot::default_robot().config, robot, angles);
 }
 
 fn check_chain_of(config: &RobotConfig, robot: &urdf_rs::Robot, angles: &[JointAngles; 4]) {

@@ -1,4 +1,5 @@
-//! The default robot is the seed robot, and files ↔ configuration round-trip exactly.
+//! The default robot is the seed robot with a realistic mass budget, and files ↔
+//! configuration round-trip exactly.
 // Test helpers panic on purpose: a failed unwrap is a failed test.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -6,20 +7,35 @@ mod common;
 
 use common::load;
 use proptest::prelude::*;
-use quadwalk_core::{Direction, Joint, LegId, RobotConfig, ServoKind};
+use quadwalk_core::{Direction, Joint, LegId, MassModel, RobotConfig, ServoKind};
 use quadwalk_model::{
     DEFAULT_CALIBRATION, DEFAULT_URDF, Robot, joint_limits_rad, to_calibration_toml, to_urdf,
 };
 
+/// The seed's configuration with the mass budget of the model's README: the body 630 g
+/// (frame, battery, electronics, the four coax servos), per leg coax 80 g (with the femur
+/// servo), femur 90 g (with the tibia servo), tibia 20 g; 1.39 kg in all.
+fn seed_with_the_mass_budget() -> RobotConfig {
+    let mut config = RobotConfig::SEED;
+    config.mass = MassModel {
+        body_kg: 0.63,
+        coax_kg: 0.08,
+        femur_kg: 0.09,
+        tibia_kg: 0.02,
+        ..config.mass
+    };
+    config
+}
+
 #[test]
-fn the_default_robot_is_the_seed() {
+fn the_default_robot_is_the_seed_with_the_mass_budget() {
     let robot = Robot::try_default_robot().unwrap();
-    let seed = RobotConfig::SEED;
+    let seed = seed_with_the_mass_budget();
     assert_eq!(robot.name, "quadwalk");
-    assert_eq!(robot.config.geometry, seed.geometry);
-    // The seed's 80 g leg is split 30/35/15 g over coax, femur and tibia in the core; the URDF
-    // holds that split exactly, one inertial per segment.
+    assert_eq!(robot.config.geometry, RobotConfig::SEED.geometry);
+    // One inertial per segment, at its midpoint, as the core's COM model has it.
     assert_eq!(robot.config.mass, seed.mass);
+    assert!((robot.config.mass.total_kg() - 1.39).abs() < 1e-6);
     assert_eq!(robot.config.servos, seed.servos);
     assert_eq!(robot.config.pca9685, seed.pca9685);
     assert_eq!(robot.config, seed);
@@ -60,7 +76,7 @@ fn urdf_to_config_to_urdf_to_config() {
 
 #[test]
 fn the_generated_calibration_reads_back() {
-    let seed = RobotConfig::SEED;
+    let seed = seed_with_the_mass_budget();
     let robot = load(DEFAULT_URDF, &to_calibration_toml(&seed)).unwrap();
     assert_eq!(robot.config, seed);
 }
@@ -73,11 +89,13 @@ fn optional_sections_default_to_the_seed() {
     let toml = DEFAULT_CALIBRATION[..start].replace("servo_move_speed_dps = 120.0", "");
     assert!(!toml.contains("[gait]"));
     let robot = load(DEFAULT_URDF, &toml).unwrap();
-    assert_eq!(robot.config, RobotConfig::SEED);
+    assert_eq!(robot.config, seed_with_the_mass_budget());
     // A partial section overrides only what it names.
     let toml = format!("{toml}\n[gait]\nstance_fraction = 0.75\ncom_compensation = false\n");
     let robot = load(DEFAULT_URDF, &toml).unwrap();
-    assert_eq!(robot.config, RobotConfig::SEED_ORIGINAL);
+    let mut original = RobotConfig::SEED_ORIGINAL;
+    original.mass = seed_with_the_mass_budget().mass;
+    assert_eq!(robot.config, original);
 }
 
 #[test]

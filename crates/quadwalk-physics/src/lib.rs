@@ -30,7 +30,7 @@ pub use physics::{
     CHANNELS, FootContact, JointState, MeasuredState, Physics, PhysicsError, PhysicsParams,
     stand_pulses,
 };
-pub use servo::{KG_CM_NM, ServoParams, angle_from_pulse, rad_per_us};
+pub use servo::{ARMATURE_KG_M2, KG_CM_NM, ServoParams, angle_from_pulse, rad_per_us};
 pub use terrain::{Feature, Terrain, TerrainError};
-pub use trial::{Trial, pulses_of};
-pub use verdict::{FallReason, FallRule, Judge, Track, Verdict, yaw_pitch_roll};
+pub use trial::{DIRECTIONS, Rig, Trial, pulses_of};
+pub use verdict::{ContactStats, FallReason, FallRule, Judge, Track, Verdict, yaw_pitch_roll};

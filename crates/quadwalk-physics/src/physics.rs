@@ -144,7 +144,8 @@ impl PhysicsParams {
 /// One foot's contact with the ground.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct FootContact {
-    /// The foot touches the ground (an active contact this step).
+    /// The foot touches the ground: the ground pushed it this step (a contact within rapier's
+    /// prediction distance that carried no impulse does not count).
     pub on: bool,
     /// The ground's normal force on the foot, N.
     pub normal_force_n: f32,
@@ -430,6 +431,15 @@ impl Physics {
             })?);
             tibias.push(parent);
         }
+        // The servos' reflected rotor inertia, on each joint's degree of freedom.
+        for s in &servo_joints {
+            if let Some((mb, id)) = world.multibody_joints.get_mut(s.handle) {
+                let dof = mb.link(id).map(|l| l.assembly_id());
+                if let Some(slot) = dof.and_then(|d| mb.armature_mut().get_mut(d)) {
+                    *slot = s.params.armature_kg_m2;
+                }
+            }
+        }
         // Bring the bodies onto the multibody's joint coordinates.
         if let Some((mb, _)) = world.multibody_joints.get_mut(servo_joints[0].handle) {
             mb.forward_kinematics(&world.bodies, true);
@@ -645,9 +655,13 @@ impl Physics {
             let mut contact = FootContact::default();
             let mut normal = Vec3::ZERO;
             for pair in w.narrow_phase.contact_pairs_with(collider) {
-                if pair.has_any_active_contact() {
+                // A pair within rapier's prediction distance has "active" contacts that carry
+                // nothing while the foot is still millimetres above the ground: a foot is on
+                // the ground when the ground pushes it.
+                let impulse = pair.total_impulse_magnitude();
+                if pair.has_any_active_contact() && impulse > 0.0 {
                     contact.on = true;
-                    contact.normal_force_n += pair.total_impulse_magnitude() / self.dt;
+                    contact.normal_force_n += impulse / self.dt;
                     // The manifolds' normals point from the pair's first collider to its
                     // second: from the ground into the foot when the ground is first.
                     let sign = if pair.collider1 == collider {

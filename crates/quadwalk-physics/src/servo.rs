@@ -46,7 +46,17 @@ pub struct ServoParams {
     pub deadband_us: f32,
     /// The angle error (beyond the deadband) at which the controller reaches full duty, rad.
     pub full_duty_error_rad: f32,
+    /// The motor's rotor inertia reflected through the gearbox onto the joint (rotor inertia ×
+    /// gear ratio²), kg·m²: what makes a geared servo slow to accelerate, far above its horn's
+    /// load on this robot's light links.
+    pub armature_kg_m2: f32,
 }
+
+/// The reflected rotor inertia of both servo classes, kg·m²: an **estimate** (no datasheet
+/// gives it): a 130-size brushed motor's rotor, about 0.3 g·cm² (3·10⁻⁸ kg·m²), behind a gear
+/// ratio of about 275 (the no-load speed of such a motor, about 1800 rad/s, over the servo's
+/// 6.5 rad/s): 3·10⁻⁸ × 275² ≈ 2.3·10⁻³ kg·m².
+pub const ARMATURE_KG_M2: f32 = 2.3e-3;
 
 /// 1 kg·cm in N·m (kgf·cm: 9.80665 N × 0.01 m).
 pub const KG_CM_NM: f32 = 0.098_066_5;
@@ -60,6 +70,7 @@ impl ServoParams {
         no_load_speed_rad_s: core::f32::consts::FRAC_PI_3 / 0.16,
         deadband_us: 3.0,
         full_duty_error_rad: 3.0 * core::f32::consts::PI / 180.0,
+        armature_kg_m2: ARMATURE_KG_M2,
     };
 
     /// A 35 kg·cm, 270° servo (DS3235 class): 35 kg·cm stall at 6.8 V (≈ 3.43 N·m),
@@ -69,6 +80,7 @@ impl ServoParams {
         no_load_speed_rad_s: core::f32::consts::FRAC_PI_3 / 0.13,
         deadband_us: 3.0,
         full_duty_error_rad: 3.0 * core::f32::consts::PI / 180.0,
+        armature_kg_m2: ARMATURE_KG_M2,
     };
 
     /// Checks that every value is finite and positive (the deadband may be zero).
@@ -81,6 +93,8 @@ impl ServoParams {
         positive.iter().all(|v| v.is_finite() && *v > 0.0)
             && self.deadband_us.is_finite()
             && self.deadband_us >= 0.0
+            && self.armature_kg_m2.is_finite()
+            && self.armature_kg_m2 >= 0.0
     }
 
     /// The motor's back-EMF damping `τ_stall/ω₀`, N·m·s/rad.

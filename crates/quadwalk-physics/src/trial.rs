@@ -7,19 +7,158 @@
 //! steering) is the odometry the verdict compares the true body with.
 
 use crate::physics::{CHANNELS, MeasuredState, Physics, PhysicsError, PhysicsParams};
-use crate::verdict::{FallRule, Judge, Track, Verdict, yaw_pitch_roll};
+use crate::verdict::{ContactStats, FallRule, Judge, Track, Verdict, yaw_pitch_roll};
 use quadwalk_core::{Body, Command, TickOutput};
 use quadwalk_model::Robot;
 
 /// The core and the physics in step. See the module documentation.
 pub struct Trial {
     body: Body,
-    physics: Physics,
-    judge: Judge,
-    odometry: Track,
+    rig: Rig,
     dt_s: f32,
     last: TickOutput,
 }
+
+/// The physics, judged: what the board puts out drives it for one control period at a time,
+/// every physics step watched by the [`Judge`], the core's tick of that period giving the
+/// odometry and the gait to compare with. Whoever runs the core (a [`Trial`], the virtual
+/// robot's application on its simulated board) hands each period to [`Rig::period`].
+pub struct Rig {
+    physics: Physics,
+    judge: Judge,
+    odometry: Track,
+    gait: GaitCount,
+    last_tick: u64,
+}
+
+impl Rig {
+    /// Judges `physics` by `rule` from its state now on.
+    pub fn new(physics: Physics, rule: FallRule) -> Rig {
+        let mut judge = Judge::new(rule);
+        let s = physics.state();
+        judge.observe(s, physics.ground_height(s.position_m[0], s.position_m[1]));
+        Rig {
+            physics,
+            judge,
+            odometry: Track::default(),
+            gait: GaitCount::default(),
+            last_tick: 0,
+        }
+    }
+
+    /// One control period of `dt_s`: the board's `pulses` (its outputs on or off) after the
+    /// core's tick `out`, which ran on them. The physics runs the steps that bring it to the
+    /// period's end (drift-free). A tick count that goes back (the core restarted: a processor
+    /// reset) restarts the odometry: the verdict compares with the core's latest run.
+    pub fn period(
+        &mut self,
+        out: &TickOutput,
+        pulses: &[u16; CHANNELS],
+        outputs_enabled: bool,
+        dt_s: f64,
+    ) {
+        if out.tick < self.last_tick {
+            self.odometry = Track::default();
+        }
+        self.last_tick = out.tick;
+        push_pose(&mut self.odometry, out);
+        self.physics.set_pulses(pulses);
+        self.physics.set_outputs_enabled(outputs_enabled);
+        let end = self.physics.state().time_s + dt_s;
+        let target = (end / f64::from(self.physics.dt())).round() as u64;
+        while self.physics.state().steps < target {
+            self.physics.step();
+            let s = self.physics.state();
+            self.judge.observe(
+                s,
+                self.physics.ground_height(s.position_m[0], s.position_m[1]),
+            );
+            if out.tick > 0 {
+                self.gait.observe(out, s);
+            }
+        }
+    }
+
+    /// The state measured at the latest physics step.
+    pub fn state(&self) -> &MeasuredState {
+        self.physics.state()
+    }
+
+    /// The physics.
+    pub fn physics(&self) -> &Physics {
+        &self.physics
+    }
+
+    /// The physics, to push the robot.
+    pub fn physics_mut(&mut self) -> &mut Physics {
+        &mut self.physics
+    }
+
+    /// The judge so far.
+    pub fn judge(&self) -> &Judge {
+        &self.judge
+    }
+
+    /// The verdict so far.
+    pub fn verdict(&self) -> Verdict {
+        Verdict {
+            contact: self.gait.stats(),
+            ..self.judge.verdict(&self.odometry)
+        }
+    }
+}
+
+/// Samples of feet against the core's gait (see [`ContactStats`]).
+#[derive(Clone, Copy, Debug, Default)]
+struct GaitCount {
+    stance: u64,
+    stance_on: u64,
+    swing: u64,
+    swing_on: u64,
+    stance_slip_sum: f64,
+}
+
+impl GaitCount {
+    fn observe(&mut self, out: &TickOutput, s: &MeasuredState) {
+        for (planned, foot) in out.feet.iter().zip(&s.feet) {
+            if planned.stance {
+                self.stance += 1;
+                if foot.on {
+                    self.stance_on += 1;
+                    self.stance_slip_sum += f64::from(foot.slip_speed_m_s);
+                }
+            } else {
+                self.swing += 1;
+                self.swing_on += u64::from(foot.on);
+            }
+        }
+    }
+
+    fn stats(&self) -> Option<ContactStats> {
+        let fraction = |n: u64, of: u64| if of > 0 { n as f32 / of as f32 } else { 0.0 };
+        (self.stance + self.swing > 0).then(|| ContactStats {
+            stance_on: fraction(self.stance_on, self.stance),
+            swing_on: fraction(self.swing_on, self.swing),
+            mean_stance_slip_m_s: if self.stance_on > 0 {
+                (self.stance_slip_sum / self.stance_on as f64) as f32
+            } else {
+                0.0
+            },
+        })
+    }
+}
+
+/// The steering directions judged on the physics (`[forward, left, turn]` inputs, each in
+/// `[-1, 1]`): every kind of the property tests' steering.
+pub const DIRECTIONS: [(&str, [f32; 3]); 7] = [
+    ("forward", [1.0, 0.0, 0.0]),
+    ("back", [-1.0, 0.0, 0.0]),
+    ("left", [0.0, 1.0, 0.0]),
+    ("right", [0.0, -1.0, 0.0]),
+    ("diagonal", [0.7, 0.7, 0.0]),
+    ("turning", [1.0, 0.0, 0.5]),
+    ("in place", [0.0, 0.0, 1.0]),
+];
 
 /// The twelve pulses of a tick, by PCA9685 channel (unused channels 0).
 pub fn pulses_of(out: &TickOutput) -> [u16; CHANNELS] {
@@ -41,41 +180,40 @@ impl Trial {
         rule: FallRule,
     ) -> Result<Trial, PhysicsError> {
         let body = Body::new(robot.config).map_err(|e| PhysicsError::Stand(format!("{e:?}")))?;
-        let physics = Physics::new(robot, params)?;
-        let mut judge = Judge::new(rule);
-        let s = physics.state();
-        judge.observe(s, physics.ground_height(s.position_m[0], s.position_m[1]));
+        let rig = Rig::new(Physics::new(robot, params)?, rule);
         let mut last = body.clone().tick(quadwalk_core::MAX_DT_S, &Command::STAND);
         last.tick = 0;
-        let mut odometry = Track::default();
-        push_pose(&mut odometry, &last);
-        Ok(Trial {
+        let mut trial = Trial {
             body,
-            physics,
-            judge,
-            odometry,
+            rig,
             dt_s: 1.0 / rate_hz.max(1) as f32,
             last,
-        })
+        };
+        push_pose(&mut trial.rig.odometry, &trial.last);
+        Ok(trial)
     }
 
     /// One control tick with `command`: the core's output (the measured state is
     /// [`Trial::state`]).
     pub fn tick(&mut self, command: &Command) -> &TickOutput {
         self.last = self.body.tick(self.dt_s, command);
-        push_pose(&mut self.odometry, &self.last);
-        self.physics.set_pulses(&pulses_of(&self.last));
-        let end = self.physics.state().time_s + f64::from(self.dt_s);
-        let target = (end / f64::from(self.physics.dt())).round() as u64;
-        while self.physics.state().steps < target {
-            self.physics.step();
-            let s = self.physics.state();
-            self.judge.observe(
-                s,
-                self.physics.ground_height(s.position_m[0], s.position_m[1]),
-            );
-        }
+        let pulses = pulses_of(&self.last);
+        self.rig
+            .period(&self.last, &pulses, true, f64::from(self.dt_s));
         &self.last
+    }
+
+    /// Runs `command` for `seconds` of control ticks (stopping early once fallen when
+    /// `stop_on_fall`) and returns the verdict.
+    pub fn run(&mut self, command: &Command, seconds: f64, stop_on_fall: bool) -> Verdict {
+        let ticks = (seconds / f64::from(self.dt_s)).round() as u64;
+        for _ in 0..ticks {
+            self.tick(command);
+            if stop_on_fall && self.rig.judge.fell().is_some() {
+                break;
+            }
+        }
+        self.verdict()
     }
 
     /// The core's latest output.
@@ -85,27 +223,22 @@ impl Trial {
 
     /// The state measured at the latest physics step.
     pub fn state(&self) -> &MeasuredState {
-        self.physics.state()
+        self.rig.state()
     }
 
-    /// The physics.
-    pub fn physics(&self) -> &Physics {
-        &self.physics
+    /// The physics and its judge.
+    pub fn rig(&self) -> &Rig {
+        &self.rig
     }
 
-    /// The physics, to push the robot or change its outputs.
-    pub fn physics_mut(&mut self) -> &mut Physics {
-        &mut self.physics
-    }
-
-    /// The judge so far.
-    pub fn judge(&self) -> &Judge {
-        &self.judge
+    /// The physics and its judge, to push the robot.
+    pub fn rig_mut(&mut self) -> &mut Rig {
+        &mut self.rig
     }
 
     /// The verdict so far.
     pub fn verdict(&self) -> Verdict {
-        self.judge.verdict(&self.odometry)
+        self.rig.verdict()
     }
 }
 

@@ -168,6 +168,7 @@ impl Judge {
             },
             worst_tilt_rad: self.worst_tilt_rad,
             worst_slip_m_s: self.worst_slip_m_s,
+            contact: None,
         }
     }
 }
@@ -193,6 +194,21 @@ pub struct Verdict {
     pub worst_tilt_rad: f32,
     /// Worst horizontal speed of a foot in contact, m/s.
     pub worst_slip_m_s: f32,
+    /// The feet against the core's gait, when the run had a gait to compare with.
+    pub contact: Option<ContactStats>,
+}
+
+/// The feet against the core's gait, sampled every physics step: where the robot's walk is not
+/// the core's (a stance foot in the air: the body rocks or hops; a swing foot on the ground:
+/// it drags).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct ContactStats {
+    /// Fraction of the samples of feet the core has in stance that the ground carried.
+    pub stance_on: f32,
+    /// Fraction of the samples of feet the core has in swing that touched the ground.
+    pub swing_on: f32,
+    /// Mean horizontal speed of the stance feet on the ground, m/s.
+    pub mean_stance_slip_m_s: f32,
 }
 
 fn norm2([x, y]: [f32; 2]) -> f32 {
@@ -276,7 +292,17 @@ impl fmt::Display for Verdict {
             self.mean_tilt_rad.to_degrees(),
             self.worst_tilt_rad.to_degrees(),
             self.worst_slip_m_s
-        )
+        )?;
+        if let Some(c) = self.contact {
+            write!(
+                f,
+                "; stance feet down {:.0} %, swing feet down {:.0} %, stance slip {:.3} m/s",
+                100.0 * c.stance_on,
+                100.0 * c.swing_on,
+                c.mean_stance_slip_m_s
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -315,6 +341,7 @@ mod tests {
             mean_tilt_rad: 0.0,
             worst_tilt_rad: 0.0,
             worst_slip_m_s: 0.0,
+            contact: None,
         };
         assert!((v.distance_ratio().unwrap() - 0.8).abs() < 1e-6);
         assert!((v.veer_rad().unwrap() - 0.125f32.atan()).abs() < 1e-5);

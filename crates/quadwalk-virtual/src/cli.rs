@@ -40,6 +40,13 @@ pub struct Args {
     /// The soak's random seed.
     #[arg(long, value_name = "N", default_value_t = 1, requires = "soak")]
     pub seed: u64,
+    /// Move a simulated robot with the board's outputs (quadwalk-physics: gravity, flat
+    /// ground, hobby-servo model); prints what it measured every 5 s and the verdict on exit.
+    #[arg(long, conflicts_with = "soak")]
+    pub physics: bool,
+    /// With --physics: the ground's friction coefficient [default: 0.8].
+    #[arg(long, value_name = "MU", requires = "physics")]
+    pub friction: Option<f32>,
 }
 
 fn parse_fault(text: &str) -> Result<FaultWindow, String> {
@@ -91,11 +98,29 @@ pub fn options(args: &Args) -> Result<Options, Failure> {
             link: args.link.clone(),
         },
     };
+    let physics = if args.physics {
+        let mut params = quadwalk_physics::PhysicsParams::default();
+        if let Some(mu) = args.friction {
+            if !(mu.is_finite() && (0.0..=2.0).contains(&mu)) {
+                return Err(Failure::Usage(format!(
+                    "--friction must be in [0, 2], not {mu}"
+                )));
+            }
+            params.ground_friction = mu;
+        }
+        Some(crate::PhysicsOptions {
+            robot: robot.clone(),
+            params,
+        })
+    } else {
+        None
+    };
     Ok(Options {
         robot: robot.config,
         settings,
         transport,
         faults: FaultPlan::new(args.faults.clone()),
+        physics,
     })
 }
 
@@ -118,13 +143,43 @@ pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), Failure> {
         e => Failure::Runtime(e.to_string()),
     })?;
     println!("virtual robot: {}", robot.endpoint());
+    let mut next_report = std::time::Instant::now() + REPORT_EVERY;
     while !stop.load(Ordering::Relaxed) && robot.is_running() {
         std::thread::sleep(Duration::from_millis(20));
+        if std::time::Instant::now() >= next_report {
+            next_report += REPORT_EVERY;
+            if let Some(p) = robot.status().physics {
+                println!("physics: {}", measured(&p.state));
+            }
+        }
     }
-    robot
-        .stop()
-        .map(|_| ())
-        .map_err(|e| Failure::Runtime(e.to_string()))
+    let status = robot.stop().map_err(|e| Failure::Runtime(e.to_string()))?;
+    if let Some(p) = status.physics {
+        println!("physics: {}", p.verdict);
+    }
+    Ok(())
+}
+
+/// How often `--physics` prints what it measured.
+const REPORT_EVERY: Duration = Duration::from_secs(5);
+
+/// One line of what the physics measured: time, body height and tilt, feet on the ground.
+fn measured(s: &quadwalk_physics::MeasuredState) -> String {
+    let up = s.body_up();
+    let feet: String = s
+        .feet
+        .iter()
+        .map(|f| if f.on { '+' } else { '.' })
+        .collect();
+    format!(
+        "t {:.1} s, body at ({:.3}, {:.3}, {:.3}) m, tilt {:.1}°, feet {feet}, outputs {}",
+        s.time_s,
+        s.position_m[0],
+        s.position_m[1],
+        s.position_m[2],
+        up[2].clamp(-1.0, 1.0).acos().to_degrees(),
+        if s.outputs_enabled { "on" } else { "off" }
+    )
 }
 
 /// The program: parse, run until Ctrl-C or SIGTERM (or SIGHUP), and the exit code.

@@ -15,6 +15,14 @@
 //! bytes that arrived since the last one, runs [`quadwalk_robot::Robot::step`], and writes the
 //! queued frames without blocking — as the firmware's control and USB tasks do.
 //!
+//! ## On the physics
+//! With [`Options::physics`] the board's outputs move a simulated robot
+//! ([`quadwalk_physics::Rig`]): after each control step, the pulses the board holds (and
+//! whether its outputs are on) drive the physics for one control period. The robot application
+//! cannot tell: its boot, watchdog, link and control loop run as on the Teensy, and a processor
+//! reset leaves the physical robot where it is. [`Status::physics`] has what it measured and the
+//! verdict so far.
+//!
 //! ## Use
 //! ```no_run
 //! use quadwalk_virtual::{Options, VirtualRobot};
@@ -75,6 +83,27 @@ pub struct Options {
     pub transport: Transport,
     /// Servo-bus faults to inject (times since the start).
     pub faults: FaultPlan,
+    /// Move a simulated robot with the board's outputs: the robot files and the physics'
+    /// parameters (the robot's configuration is [`Options::robot`]).
+    pub physics: Option<PhysicsOptions>,
+}
+
+/// The simulated robot behind the board.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhysicsOptions {
+    /// The robot files (URDF inertials and collision shapes, calibration).
+    pub robot: quadwalk_model::Robot,
+    /// Gravity, ground, servo model, IMU.
+    pub params: quadwalk_physics::PhysicsParams,
+}
+
+/// What the physics measured after a control step, and the verdict so far.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhysicsStatus {
+    /// The state at the last physics step.
+    pub state: quadwalk_physics::MeasuredState,
+    /// The verdict so far.
+    pub verdict: quadwalk_physics::Verdict,
 }
 
 impl Default for Options {
@@ -86,6 +115,7 @@ impl Default for Options {
             settings: Settings::DEFAULT,
             transport: Transport::Pty { link: None },
             faults: FaultPlan::none(),
+            physics: None,
         }
     }
 }
@@ -129,6 +159,9 @@ pub enum Error {
     /// The robot's thread panicked (a bug).
     #[error("the robot's thread panicked")]
     Panicked,
+    /// The robot could not be built as a physics simulation.
+    #[error("--physics: {0}")]
+    Physics(String),
 }
 
 /// The robot as its thread last saw it, after a control step.
@@ -154,10 +187,12 @@ pub struct Status {
     pub bus_counters: BusCounters,
     /// Why the (simulated) processor last started.
     pub reset: ResetReason,
+    /// On the physics: what it measured and the verdict.
+    pub physics: Option<PhysicsStatus>,
 }
 
 impl Status {
-    fn of(robot: &Robot<SimBus>, time_us: u64) -> Status {
+    fn of(robot: &Robot<SimBus>, time_us: u64, rig: Option<&quadwalk_physics::Rig>) -> Status {
         Status {
             steps: robot.steps(),
             time_us,
@@ -169,6 +204,10 @@ impl Status {
             overruns: robot.overruns(),
             bus_counters: *robot.bus_counters(),
             reset: robot.reset_reason(),
+            physics: rig.map(|r| PhysicsStatus {
+                state: *r.state(),
+                verdict: r.verdict(),
+            }),
         }
     }
 }
@@ -206,15 +245,28 @@ impl VirtualRobot {
                 (Box::new(port), Endpoint::Tcp(local))
             }
         };
+        let rig = match &options.physics {
+            None => None,
+            Some(p) => {
+                let mut files = p.robot.clone();
+                files.config = options.robot;
+                let physics = quadwalk_physics::Physics::new(&files, p.params)
+                    .map_err(|e| Error::Physics(e.to_string()))?;
+                Some(quadwalk_physics::Rig::new(
+                    physics,
+                    quadwalk_physics::FallRule::default(),
+                ))
+            }
+        };
         let stop = Arc::new(AtomicBool::new(false));
-        let status = Arc::new(Mutex::new(Status::of(&robot, 0)));
+        let status = Arc::new(Mutex::new(Status::of(&robot, 0, rig.as_ref())));
         let thread = {
             let stop = Arc::clone(&stop);
             let status = Arc::clone(&status);
             let (config, settings) = (options.robot, options.settings);
             std::thread::Builder::new()
                 .name("virtual-robot".into())
-                .spawn(move || run(robot, port, &stop, &status, (config, settings)))
+                .spawn(move || run(robot, rig, port, &stop, &status, (config, settings)))
                 .map_err(Error::Thread)?
         };
         Ok(VirtualRobot {
@@ -296,6 +348,7 @@ fn make_link(target: &Path, link: &Path) -> Result<(), Error> {
 /// a new robot on the same board, reset reason `Watchdog`, disarmed, its clock from 0.
 fn run(
     mut robot: Robot<SimBus>,
+    mut rig: Option<quadwalk_physics::Rig>,
     mut port: Box<dyn Port>,
     stop: &AtomicBool,
     status: &Mutex<Status>,
@@ -335,8 +388,18 @@ fn run(
             step = 0;
             queue = TxQueue::new(TX_CAPACITY);
         }
+        if let Some(rig) = rig.as_mut() {
+            let board = robot.bus().state();
+            rig.period(
+                robot.last_tick(),
+                &board.pulses,
+                board.outputs_enabled && !board.asleep,
+                1.0 / rate as f64,
+            );
+        }
         port.write_queued(&mut queue)?;
-        *status.lock().unwrap_or_else(PoisonError::into_inner) = Status::of(&robot, micros);
+        *status.lock().unwrap_or_else(PoisonError::into_inner) =
+            Status::of(&robot, micros, rig.as_ref());
     }
     Ok(())
 }

@@ -19,6 +19,7 @@ fn spawn(transport: Transport) -> VirtualRobot {
         settings: SETTINGS,
         transport,
         faults: quadwalk_virtual::FaultPlan::none(),
+        physics: None,
     })
     .unwrap()
 }
@@ -313,6 +314,7 @@ fn ready_with_fault(fault: &str) -> (VirtualRobot, Client) {
         settings: SETTINGS,
         transport: Transport::Pty { link: None },
         faults: quadwalk_virtual::FaultPlan::new(vec![fault.parse().unwrap()]),
+        physics: None,
     })
     .unwrap();
     let mut host = Client::connect(robot.endpoint());

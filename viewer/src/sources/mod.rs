@@ -13,6 +13,7 @@
 //! one line in `cli`, which builds it; the window, the HUD and the renderer stay as they are.
 
 pub mod link;
+pub mod physics;
 pub mod replay;
 pub mod robot;
 pub mod sim;

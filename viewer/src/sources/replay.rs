@@ -350,6 +350,7 @@ mod tests {
             screenshot: None,
             no_hud: true,
             stop: &stop,
+            physics: None,
         })
         .unwrap();
         assert_eq!(summary.ticks, 25);

@@ -1,0 +1,227 @@
+//! The physics' verdicts on the default robot: every steering direction, COM compensation on
+//! and off, every gait at two speeds, terrain, and the sensitivity to mass and servo.
+//!
+//! `cargo run --release -p quadwalk-physics --example verdicts [directions|compensation|gaits|terrain|sweep]…`
+//! (all sections when none is named). Each line is one run's verdict.
+#![allow(clippy::print_stdout)]
+
+use quadwalk_core::{Command, Gait, RobotConfig, Steering};
+use quadwalk_model::Robot;
+use quadwalk_physics::{DIRECTIONS, FallRule, Feature, PhysicsParams, Terrain, Trial, Verdict};
+use std::process::ExitCode;
+
+fn walk(gait: Gait, [forward, left, turn]: [f32; 3], speed_mps: f32) -> Command {
+    Command {
+        steering: Steering {
+            forward,
+            left,
+            turn,
+            speed_mps,
+            ..Steering::STAND
+        },
+        gait,
+        ..Command::STAND
+    }
+}
+
+fn judge(
+    robot: &Robot,
+    params: PhysicsParams,
+    command: &Command,
+    seconds: f64,
+) -> Result<Verdict, String> {
+    let mut trial =
+        Trial::new(robot, params, 100, FallRule::default()).map_err(|e| e.to_string())?;
+    Ok(trial.run(command, seconds, true))
+}
+
+fn with_gait(robot: &Robot, stance: f32, compensation: bool) -> Robot {
+    let mut r = robot.clone();
+    let mut config: RobotConfig = r.config;
+    config.gait.stance_fraction = stance;
+    config.gait.com_compensation = compensation;
+    r.config = config;
+    r
+}
+
+/// The robot with the seed's masses (`None`) or the budget's scaled by `scale`.
+fn with_mass(robot: &Robot, scale: Option<f32>) -> Result<Robot, String> {
+    let mut config = robot.config;
+    config.mass = match scale {
+        None => RobotConfig::SEED.mass,
+        Some(k) => quadwalk_core::MassModel {
+            body_kg: k * config.mass.body_kg,
+            coax_kg: k * config.mass.coax_kg,
+            femur_kg: k * config.mass.femur_kg,
+            tibia_kg: k * config.mass.tibia_kg,
+            ..config.mass
+        },
+    };
+    let urdf = quadwalk_model::to_urdf(&config, &robot.name).map_err(|e| e.to_string())?;
+    Robot::from_strs(&urdf, "scaled.urdf", &robot.calibration, "calibration.toml")
+        .map_err(|e| e.to_string())
+}
+
+fn line(name: &str, v: &Verdict) {
+    println!("{name:<28} {v}");
+}
+
+fn main() -> ExitCode {
+    let robot = Robot::default_robot();
+    let sections: Vec<String> = std::env::args().skip(1).collect();
+    let wants = |s: &str| sections.is_empty() || sections.iter().any(|a| a == s);
+    let p = PhysicsParams::default();
+    let run = || -> Result<(), String> {
+        if wants("directions") {
+            println!("## directions: walk gait, 0.2 m/s, COM compensation on, 30 s flat");
+            for (name, d) in DIRECTIONS {
+                line(name, &judge(&robot, p, &walk(Gait::Walk, d, 0.2), 30.0)?);
+            }
+        }
+        if wants("compensation") {
+            println!("## COM compensation: walk gait forward 0.2 m/s, 20 s");
+            for stance in [0.75, 0.8] {
+                for comp in [false, true] {
+                    let r = with_gait(&robot, stance, comp);
+                    let v = judge(&r, p, &walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2), 20.0)?;
+                    line(
+                        &format!(
+                            "stance {stance} compensation {}",
+                            if comp { "on" } else { "off" }
+                        ),
+                        &v,
+                    );
+                }
+            }
+        }
+        if wants("gaits") {
+            println!("## gaits forward, 10 s");
+            for gait in [
+                Gait::Walk,
+                Gait::Trot,
+                Gait::Pace,
+                Gait::Canter,
+                Gait::JackSparrow,
+                Gait::Bound,
+            ] {
+                for speed in [0.1, 0.3] {
+                    let v = judge(&robot, p, &walk(gait, [1.0, 0.0, 0.0], speed), 10.0)?;
+                    line(&format!("{gait:?} {speed} m/s"), &v);
+                }
+            }
+        }
+        if wants("terrain") {
+            println!("## terrain: walk gait forward 0.2 m/s, 20 s, feature 0.3 m ahead");
+            let cases = [
+                (
+                    "slope +10°",
+                    Feature::Slope {
+                        angle_rad: 10f32.to_radians(),
+                    },
+                ),
+                (
+                    "slope -10°",
+                    Feature::Slope {
+                        angle_rad: -10f32.to_radians(),
+                    },
+                ),
+                ("step +15 mm", Feature::Step { height_m: 0.015 }),
+                ("step -15 mm", Feature::Step { height_m: -0.015 }),
+                (
+                    "rough 10 mm",
+                    Feature::Rough {
+                        seed: 1,
+                        height_m: 0.01,
+                        cell_m: 0.05,
+                        length_m: 2.0,
+                        width_m: 1.0,
+                    },
+                ),
+            ];
+            for (name, feature) in cases {
+                let params = PhysicsParams {
+                    terrain: Terrain {
+                        feature,
+                        direction_rad: 0.0,
+                        start_m: 0.3,
+                    },
+                    ..p
+                };
+                line(
+                    name,
+                    &judge(
+                        &robot,
+                        params,
+                        &walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2),
+                        20.0,
+                    )?,
+                );
+            }
+        }
+        if wants("sweep") {
+            println!("## sensitivity: walk gait forward 0.2 m/s, 20 s");
+            let forward = walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
+            for (name, scale) in [
+                ("the seed's masses (0.64 kg)", None),
+                ("mass budget x1.4 (1.95 kg)", Some(1.4f32)),
+            ] {
+                let r = with_mass(&robot, scale)?;
+                line(name, &judge(&r, p, &forward, 20.0)?);
+            }
+            for scale in [0.0f32, 0.5, 2.0] {
+                let mut q = p;
+                q.servo_20kg.armature_kg_m2 *= scale;
+                q.servo_35kg.armature_kg_m2 *= scale;
+                line(
+                    &format!("armature x{scale}"),
+                    &judge(&robot, q, &forward, 20.0)?,
+                );
+            }
+            for scale in [0.5f32, 2.0] {
+                let mut q = p;
+                q.servo_20kg.full_duty_error_rad *= scale;
+                q.servo_35kg.full_duty_error_rad *= scale;
+                line(
+                    &format!("full-duty error x{scale}"),
+                    &judge(&robot, q, &forward, 20.0)?,
+                );
+            }
+            for scale in [0.5f32, 1.0, 2.0] {
+                let mut q = p;
+                q.servo_20kg.stall_torque_nm *= scale;
+                q.servo_35kg.stall_torque_nm *= scale;
+                line(
+                    &format!("stall torque x{scale}"),
+                    &judge(&robot, q, &walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2), 20.0)?,
+                );
+            }
+            for scale in [0.5f32, 2.0] {
+                let mut q = p;
+                q.servo_20kg.no_load_speed_rad_s *= scale;
+                q.servo_35kg.no_load_speed_rad_s *= scale;
+                line(
+                    &format!("no-load speed x{scale}"),
+                    &judge(&robot, q, &walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2), 20.0)?,
+                );
+            }
+            for mu in [0.4f32, 1.2] {
+                let q = PhysicsParams {
+                    ground_friction: mu,
+                    ..p
+                };
+                line(
+                    &format!("friction {mu}"),
+                    &judge(&robot, q, &walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2), 20.0)?,
+                );
+            }
+        }
+        Ok(())
+    };
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("verdicts: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
