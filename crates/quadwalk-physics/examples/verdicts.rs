@@ -79,11 +79,11 @@ fn main() -> ExitCode {
             }
         }
         if wants("compensation") {
-            println!("## COM compensation: walk gait forward 0.2 m/s, 20 s");
+            println!("## COM compensation: walk gait forward 0.2 m/s, 10 s");
             for stance in [0.75, 0.8] {
                 for comp in [false, true] {
                     let r = with_gait(&robot, stance, comp);
-                    let v = judge(&r, p, &walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2), 20.0)?;
+                    let v = judge(&r, p, &walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2), 10.0)?;
                     line(
                         &format!(
                             "stance {stance} compensation {}",
@@ -95,7 +95,7 @@ fn main() -> ExitCode {
             }
         }
         if wants("gaits") {
-            println!("## gaits forward, 10 s");
+            println!("## gaits forward, 6 s");
             for gait in [
                 Gait::Walk,
                 Gait::Trot,
@@ -105,13 +105,13 @@ fn main() -> ExitCode {
                 Gait::Bound,
             ] {
                 for speed in [0.1, 0.3] {
-                    let v = judge(&robot, p, &walk(gait, [1.0, 0.0, 0.0], speed), 10.0)?;
+                    let v = judge(&robot, p, &walk(gait, [1.0, 0.0, 0.0], speed), 6.0)?;
                     line(&format!("{gait:?} {speed} m/s"), &v);
                 }
             }
         }
         if wants("terrain") {
-            println!("## terrain: walk gait forward 0.2 m/s, 20 s, feature 0.3 m ahead");
+            println!("## terrain: walk gait forward 0.2 m/s, 15 s, feature 0.3 m ahead");
             let cases = [
                 (
                     "slope +10°",
@@ -153,7 +153,7 @@ fn main() -> ExitCode {
                         &robot,
                         params,
                         &walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2),
-                        20.0,
+                        15.0,
                     )?,
                 );
             }

@@ -201,6 +201,9 @@ pub struct MeasuredState {
     pub support_margin_m: f32,
     /// The servos receive pulses (the board's outputs are on).
     pub outputs_enabled: bool,
+    /// Each leg's coax, femur and tibia joint (their links' origins) in the world, m,
+    /// `[leg][joint]`: with [`FootContact::point_m`], the true legs to draw.
+    pub joint_points_m: [[[f32; 3]; 3]; 4],
 }
 
 impl MeasuredState {
@@ -262,6 +265,8 @@ pub struct Physics {
     imu: Imu,
     /// `base_link`'s origin's velocity at the last step, world, m/s.
     last_velocity: Vec3,
+    /// An impulse on the body waiting for the next step, N·s.
+    push: Vec3,
     state: MeasuredState,
 }
 
@@ -479,6 +484,7 @@ impl Physics {
             outputs_enabled: true,
             imu: Imu::new(params.imu),
             last_velocity: Vec3::ZERO,
+            push: Vec3::ZERO,
             state: MeasuredState::default(),
         };
         physics.set_pulses(&pulses);
@@ -519,6 +525,12 @@ impl Physics {
         self.outputs_enabled = on;
     }
 
+    /// Pushes the body: an impulse on `base_link` at its centre of mass, world frame, N·s,
+    /// delivered as a force over the next step.
+    pub fn push(&mut self, impulse_n_s: [f32; 3]) {
+        self.push += Vec3::from_array(impulse_n_s);
+    }
+
     /// The ground's height below the world point `(x, y)`, m.
     pub fn ground_height(&self, x: f32, y: f32) -> f32 {
         self.params.terrain.height_at(x, y)
@@ -546,7 +558,17 @@ impl Physics {
     /// One physics step of [`Physics::dt`].
     pub fn step(&mut self) {
         self.drive_servos();
+        let pushed = self.push != Vec3::ZERO;
+        if pushed && let Some(rb) = self.world.bodies.get_mut(self.base) {
+            rb.add_force(self.push / self.dt, true);
+        }
         self.world.step();
+        if pushed {
+            self.push = Vec3::ZERO;
+            if let Some(rb) = self.world.bodies.get_mut(self.base) {
+                rb.reset_forces(true);
+            }
+        }
         self.state.steps += 1;
         self.state.time_s = self.state.steps as f64 * f64::from(self.dt);
         self.measure();
@@ -634,6 +656,13 @@ impl Physics {
             Vec3::ZERO
         };
         self.state.com_m = com.to_array();
+        // The links after the base, leg by leg: coax, femur, tibia.
+        let points = self.state.joint_points_m.iter_mut().flatten();
+        for (slot, h) in points.zip(self.links.iter().skip(1)) {
+            if let Some(rb) = w.bodies.get(*h) {
+                *slot = rb.position().translation.to_array();
+            }
+        }
         for leg in LegId::ALL {
             for joint in Joint::ALL {
                 let s = &self.joints[leg.index()][joint.index()];

@@ -254,3 +254,31 @@ fn the_robot_stands_across_a_step_and_a_steep_slope_is_refused() {
         Err(quadwalk_physics::PhysicsError::Terrain(_))
     ));
 }
+
+#[test]
+fn a_push_moves_the_body_by_its_impulse() {
+    let mut p = standing();
+    p.advance(0.5);
+    let before = p.state().linear_velocity_m_s;
+    let physical = Robot::default_robot().physical().unwrap();
+    let mass: f64 = physical.links.iter().map(|l| l.inertial.mass_kg).sum();
+    // Sideways, 0.2 N·s: the whole robot starts at about 0.2 / m m/s (the body first; the
+    // feet hold on by friction, so a little less shows at the body's origin a step later).
+    p.push([0.0, 0.2, 0.0]);
+    p.step();
+    let dv = p.state().linear_velocity_m_s[1] - before[1];
+    let expected = 0.2 / mass as f32;
+    assert!(
+        dv > 0.3 * expected && dv < 3.0 * expected,
+        "{dv} vs {expected}"
+    );
+    // Once only: the body moves to the left and comes to rest again.
+    let y0 = p.state().position_m[1];
+    p.advance(1.0);
+    assert!(p.state().position_m[1] > y0, "{:?}", p.state().position_m);
+    assert!(p.state().linear_velocity_m_s[1].abs() < 0.05);
+    // The legs: every joint point below the body's top and above the ground.
+    for j in p.state().joint_points_m.iter().flatten() {
+        assert!(j[2] > 0.0 && j[2] < 0.25, "{j:?}");
+    }
+}
