@@ -296,6 +296,7 @@ impl App {
         match self.source.key(key, pressed) {
             Some(Action::Quit) => event_loop.exit(),
             Some(Action::ToggleHud) => self.hud_visible = !self.hud_visible,
+            Some(Action::Restart) => self.seen.reset(),
             Some(Action::ToggleLog) => {
                 if let Some(Err(e)) = self.source.log().map(|log| log.toggle()) {
                     self.fail(event_loop, e);
@@ -364,8 +365,14 @@ impl App {
         }
         let out = self.advance(dt)?;
 
-        // Keep the body in view: the camera's target follows it on the ground.
-        let p = out.world_from_body.translation.vector;
+        // Keep the body in view: the camera's target follows it on the ground (the true one on
+        // the physics).
+        let p = self
+            .source
+            .physical()
+            .map_or(out.world_from_body, |t| t.world_from_body)
+            .translation
+            .vector;
         let follow = (dt as f32 * 3.0).min(1.0);
         self.camera.target.x += (p.x - self.camera.target.x) * follow;
         self.camera.target.y += (p.y - self.camera.target.y) * follow;
@@ -452,12 +459,19 @@ impl App {
             (full_viewport, None)
         };
 
+        let physical = self.source.physical();
         scene::build(
             &BodyView::from(&out),
             &self.seen.trails,
-            &SceneOptions::default(),
+            &SceneOptions {
+                ghost: physical.is_some(),
+                ..SceneOptions::default()
+            },
             &mut self.batches,
         );
+        if let Some(body) = physical {
+            scene::true_body(body, &mut self.batches);
+        }
         let view = texture
             .texture
             .create_view(&wgpu::TextureViewDescriptor::default());

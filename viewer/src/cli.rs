@@ -33,14 +33,15 @@ pub struct Args {
     /// Where a headless run writes its log.
     #[arg(long, value_name = "OUT", requires = "headless")]
     pub mcap: Option<PathBuf>,
-    /// Run the headless script on the physics simulation: the core's pulses drive simulated
-    /// hobby servos on a rigid-body robot (gravity, ground contact, the script's `[world]`);
-    /// the log gains /physics/state and /physics/verdict, and the verdict is printed.
-    #[arg(long, requires = "headless", conflicts_with = "serial")]
+    /// Run on the physics simulation: the core's pulses drive simulated hobby servos on a
+    /// rigid-body robot (gravity, ground contact; a headless script's `[world]`). The log gains
+    /// /physics/state and /physics/verdict, and the verdict is printed. In the window the true
+    /// robot is drawn over the commanded one; P pushes it, Backspace resets it.
+    #[arg(long, conflicts_with_all = ["serial", "replay"])]
     pub physics: bool,
     /// With --physics: exit with code 1 when the robot falls (a fall is otherwise a result,
     /// exit code 0).
-    #[arg(long, requires = "physics")]
+    #[arg(long, requires_all = ["physics", "headless"])]
     pub fail_on_fall: bool,
     /// Write a PNG of the last tick of a headless run (needs a GPU; software Vulkan will do).
     #[arg(long, value_name = "PNG", requires = "headless")]
@@ -397,6 +398,15 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         }
         // The sources of a window: one line each.
         match &args.serial {
+            _ if args.physics => Box::new(
+                crate::sources::physics::PhysicsSource::new(
+                    robot.clone(),
+                    crate::sources::physics::params(None),
+                    args.rate_hz(),
+                    log,
+                )
+                .map_err(failure)?,
+            ),
             Some(port) => Box::new(crate::sources::robot::RobotSource::new(
                 crate::sources::robot::RobotSession::connect(probed(port)?, &robot.config)
                     .map_err(failure)?,

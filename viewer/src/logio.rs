@@ -242,6 +242,8 @@ pub struct LogSession {
     last_time_ns: Option<u64>,
     status: String,
     autostart: bool,
+    /// New files get the physics channels.
+    physics: bool,
 }
 
 impl LogSession {
@@ -258,6 +260,7 @@ impl LogSession {
             last_time_ns: None,
             status: "off".to_owned(),
             autostart: true,
+            physics: false,
         }
     }
 
@@ -270,6 +273,32 @@ impl LogSession {
     pub fn disable_autostart(&mut self) {
         self.autostart = false;
         self.status = "off (L starts a log)".to_owned();
+    }
+
+    /// The run is on the physics: new files get its channels ([`TickLog::create_physics`]).
+    pub fn on_physics(&mut self) {
+        self.physics = true;
+    }
+
+    /// Records what the physics measured at `time_ns`, after the tick of that time (nothing
+    /// when off; a session not [`LogSession::on_physics`] has no channel for it).
+    pub fn record_physics(
+        &mut self,
+        time_ns: u64,
+        state: &proto::PhysicsState,
+    ) -> Result<(), Error> {
+        match self.log.as_mut() {
+            Some(log) if self.physics => log.record_physics(time_ns, state),
+            _ => Ok(()),
+        }
+    }
+
+    /// Records a run's verdict at `time_ns` (as [`LogSession::record_physics`]).
+    pub fn record_verdict(&mut self, time_ns: u64, verdict: &proto::Verdict) -> Result<(), Error> {
+        match self.log.as_mut() {
+            Some(log) if self.physics => log.record_verdict(time_ns, verdict),
+            _ => Ok(()),
+        }
     }
 
     /// True unless [`LogSession::disable_autostart`] was called.
@@ -299,7 +328,11 @@ impl LogSession {
             .first
             .take()
             .unwrap_or_else(|| timestamped_path(&self.dir));
-        self.log = Some(TickLog::create(&path, &self.robot, &self.config)?);
+        self.log = Some(if self.physics {
+            TickLog::create_physics(&path, &self.robot, &self.config)?
+        } else {
+            TickLog::create(&path, &self.robot, &self.config)?
+        });
         self.status = format!("recording {}", path.display());
         self.last_time_ns = None;
         Ok(())

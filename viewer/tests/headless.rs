@@ -184,3 +184,113 @@ fn export_urdf_writes_the_robot() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+const PHYSICS_SCRIPT: &str = r#"
+duration = 2.0
+[[command]]
+t = 1.0
+steer = { speed = 0.2, forward = 1.0 }
+[world]
+rough = { height = 0.005, seed = 3, start = 0.05 }
+"#;
+
+/// `--physics`: every tick has its measured state, the verdict is printed and stored once, and
+/// two runs write the same log, bit for bit.
+#[test]
+fn a_physics_run_logs_what_it_measured_and_its_verdict_the_same_every_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = write(dir.path(), "p.toml", PHYSICS_SCRIPT);
+    let run = |name: &str| {
+        let mcap = dir.path().join(name);
+        let out = viewer(&[
+            "--headless",
+            "--physics",
+            "--script",
+            &script,
+            "--mcap",
+            &mcap.display().to_string(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        (mcap, String::from_utf8_lossy(&out.stdout).into_owned())
+    };
+    let (a, stdout) = run("a.mcap");
+    let (b, _) = run("b.mcap");
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    let printed = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("physics: "))
+        .unwrap_or_else(|| panic!("no verdict: {stdout}"));
+    assert!(printed.starts_with("upright for 2.0 s"), "{printed}");
+    let log = LogReader::open(&a).unwrap();
+    let ticks = log.ticks().count();
+    assert_eq!(ticks, 200);
+    let states: Vec<quadwalk_log::proto::PhysicsState> = log
+        .messages(channels::PHYSICS_STATE)
+        .map(|m| m.unwrap().message)
+        .collect();
+    assert_eq!(states.len(), ticks);
+    for (k, s) in states.iter().enumerate() {
+        assert_eq!(s.tick, k as u64 + 1);
+        assert_eq!(s.joints.len(), 12);
+        assert_eq!(s.feet.len(), 4);
+    }
+    // Standing for the first second, the IMU feels gravity and no rotation.
+    let standing = &states[10..90];
+    let mean = |f: &dyn Fn(&quadwalk_log::proto::Imu) -> f32| {
+        standing.iter().map(|s| f(&s.imu.unwrap())).sum::<f32>() / standing.len() as f32
+    };
+    let az = mean(&|i| i.linear_acceleration.unwrap().z);
+    let wx = mean(&|i| i.angular_velocity.unwrap().x);
+    assert!((az - 9.81).abs() < 0.05, "{az}");
+    assert!(wx.abs() < 0.01, "{wx}");
+    let verdicts: Vec<quadwalk_log::proto::Verdict> = log
+        .messages(channels::PHYSICS_VERDICT)
+        .map(|m| m.unwrap().message)
+        .collect();
+    assert_eq!(verdicts.len(), 1);
+    assert_eq!(verdicts[0].summary, printed);
+    assert!(!verdicts[0].fallen);
+}
+
+/// A fall is a result (exit code 0) unless `--fail-on-fall` makes it a failure (exit code 1,
+/// one line): walking off a 20 cm drop.
+#[test]
+fn a_fall_fails_the_run_only_with_fail_on_fall() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = write(
+        dir.path(),
+        "cliff.toml",
+        "duration = 2.0\n[[command]]\nt = 0.0\nsteer = { speed = 0.3, forward = 1.0 }\n\
+         [world]\nstep = { height = -0.2, start = 0.15 }\n",
+    );
+    let mcap = dir.path().join("cliff.mcap").display().to_string();
+    let args = [
+        "--headless",
+        "--physics",
+        "--script",
+        &script,
+        "--mcap",
+        &mcap,
+    ];
+    let out = viewer(&args);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("physics: FALLEN at"));
+    let out = viewer(&[&args[..], &["--fail-on-fall"]].concat());
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("--fail-on-fall: the robot fell: FALLEN at"),
+        "{stderr}"
+    );
+    // [world] without --physics: a usage error naming the table's line.
+    let out = viewer(&["--headless", "--script", &script, "--mcap", &mcap]);
+    check_usage_error(
+        &out,
+        &format!("{script}:5: [world] describes the ground of a physics run: add --physics"),
+    );
+}

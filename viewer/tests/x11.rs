@@ -363,6 +363,51 @@ fn keys_steer_the_window_and_the_log_shows_the_body_walking_forward() {
 
 #[test]
 #[ignore = "needs Xvfb, xdotool and a Vulkan driver: `cargo xtask test` runs it"]
+fn on_the_physics_keys_walk_and_push_the_true_robot_and_the_log_holds_what_it_did() {
+    let (_xvfb, display) = start_xvfb();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("physics.mcap");
+    let window = Window::open(&display, &["--physics"], &path, [1024, 640]);
+    window.key_down("w");
+    std::thread::sleep(Duration::from_secs(4));
+    window.key_up("w");
+    std::thread::sleep(Duration::from_millis(500));
+    window.key("p");
+    std::thread::sleep(Duration::from_millis(1000));
+    let log = window.quit(&path);
+    check_walked_forward(&log);
+    let states: Vec<quadwalk_log::proto::PhysicsState> = log
+        .messages(quadwalk_log::channels::PHYSICS_STATE)
+        .map(|m| m.unwrap().message)
+        .collect();
+    assert_eq!(states.len(), log.ticks().count(), "one state a tick");
+    let position = |s: &quadwalk_log::proto::PhysicsState| s.pose.unwrap().position.unwrap();
+    let (first, last) = (position(&states[0]), position(&states[states.len() - 1]));
+    assert!(
+        last.x - first.x > 0.05,
+        "the true body walked: {first:?} -> {last:?}"
+    );
+    // P: the body was pushed to its left (+y) at 0.36 m/s or so.
+    let fastest_left = states
+        .iter()
+        .map(|s| s.linear_velocity.unwrap().y)
+        .fold(f32::MIN, f32::max);
+    assert!(fastest_left > 0.15, "pushed: {fastest_left} m/s");
+    // The verdict, once, as the window closed.
+    let verdicts: Vec<quadwalk_log::proto::Verdict> = log
+        .messages(quadwalk_log::channels::PHYSICS_VERDICT)
+        .map(|m| m.unwrap().message)
+        .collect();
+    assert_eq!(verdicts.len(), 1);
+    assert!(
+        verdicts[0].summary.contains("odometry"),
+        "{:?}",
+        verdicts[0]
+    );
+}
+
+#[test]
+#[ignore = "needs Xvfb, xdotool and a Vulkan driver: `cargo xtask test` runs it"]
 fn keys_steer_the_virtual_robot_and_the_log_shows_what_the_robot_did() {
     let live = live();
     let log = hold_w_then_quit(

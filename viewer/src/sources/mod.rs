@@ -9,8 +9,11 @@
 //! - [`robot`]: a robot over the link ([`link`]): the command goes out, the robot's own ticks
 //!   come back; also scripts played on a robot and the calibration panel.
 //!
-//! Adding a source (a physics simulation, say) is a module here, implementing [`Source`], and
-//! one line in `cli`, which builds it; the window, the HUD and the renderer stay as they are.
+//! - [`physics`]: the core steering the physics simulation ([`physics::PhysicsSource`]): the
+//!   true robot drawn over the commanded one, pushed and reset by keys.
+//!
+//! Adding a source is a module here, implementing [`Source`], and one line in `cli`, which
+//! builds it; the window, the HUD and the renderer stay as they are.
 
 pub mod link;
 pub mod physics;
@@ -121,4 +124,10 @@ pub trait Source {
 
     /// The window closes (a robot is left standing).
     fn close(&mut self) {}
+
+    /// The robot as a physics simulation has it, when the source has one: the window draws it
+    /// over the commanded robot (then a ghost) and follows it.
+    fn physical(&self) -> Option<&crate::ui::scene::TrueBody> {
+        None
+    }
 }

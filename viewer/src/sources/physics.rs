@@ -63,6 +63,11 @@ impl PhysicsSim {
         self.trial.verdict()
     }
 
+    /// Pushes the body: an impulse at its centre of mass, world frame, N·s.
+    pub fn push(&mut self, impulse_n_s: [f32; 3]) {
+        self.trial.rig_mut().physics_mut().push(impulse_n_s);
+    }
+
     /// The latest state as the log's message.
     pub fn state_message(&self) -> proto::PhysicsState {
         state_message(
@@ -151,5 +156,265 @@ pub fn verdict_message(v: &Verdict) -> proto::Verdict {
         worst_tilt: v.worst_tilt_rad,
         worst_slip: v.worst_slip_m_s,
         summary: v.to_string(),
+    }
+}
+
+/// The impulse of the P key: 0.5 N·s to the body's left, at its centre of mass (a firm shove:
+/// 0.36 m/s to the whole 1.39 kg robot).
+pub const PUSH_N_S: f32 = 0.5;
+
+/// The keys of the window on the physics.
+pub const PHYSICS_KEY_HELP: &[(&str, &str)] = &[
+    ("W / S", "forward / back"),
+    ("A / D", "left / right"),
+    ("Q / E", "turn left / right"),
+    ("R / F", "height up / down"),
+    ("Up / Down", "pitch"),
+    ("Left / Right", "roll"),
+    ("Z / C", "yaw"),
+    ("1-6", "walk trot pace canter jack-sparrow bound"),
+    ("Space", "stop, stand"),
+    ("H", "home, level posture"),
+    ("P", "push the robot to its left (0.5 N·s)"),
+    ("Backspace", "reset: the robot stands at the start again"),
+    ("L", "start / stop log"),
+    ("Esc", "quit"),
+    ("Tab", "hide / show the HUD"),
+    ("mouse", "drag: orbit, right drag: pan, wheel: zoom"),
+];
+
+/// The window on the physics: the core steered live as in the kinematic mode, its pulses
+/// driving the simulated robot, which is drawn solid over the commanded one and followed by
+/// the camera; every tick and what the physics measured go to the log.
+pub struct PhysicsSource {
+    robot: Robot,
+    params: PhysicsParams,
+    sim: PhysicsSim,
+    clock: crate::sources::sim::Clock,
+    steered: crate::sources::Steered,
+    view: crate::ui::scene::TrueBody,
+    /// Pushes given since the last reset.
+    pushes: u32,
+}
+
+impl PhysicsSource {
+    /// The robot standing on the ground of `params`, the core at `rate_hz`, logging to `log`.
+    pub fn new(
+        robot: Robot,
+        params: PhysicsParams,
+        rate_hz: u32,
+        mut log: crate::logio::LogSession,
+    ) -> Result<PhysicsSource, crate::Error> {
+        let sim = PhysicsSim::new(&robot, params, rate_hz)?;
+        log.on_physics();
+        let view = true_body(sim.state());
+        Ok(PhysicsSource {
+            robot,
+            params,
+            sim,
+            clock: crate::sources::sim::Clock::new(rate_hz),
+            steered: crate::sources::Steered::new(log),
+            view,
+            pushes: 0,
+        })
+    }
+
+    /// The run's verdict so far.
+    pub fn verdict(&self) -> Verdict {
+        self.sim.verdict()
+    }
+
+    fn time_ns(&self) -> u64 {
+        crate::sources::sim::tick_time_ns(self.sim.last().tick, self.sim.rate_hz())
+    }
+
+    /// The verdict into the log and on stdout: at a reset and when the window closes.
+    fn report(&mut self) {
+        let verdict = self.verdict();
+        println!("physics: {verdict}");
+        let at = self.time_ns();
+        let _ = self
+            .steered
+            .log
+            .record_verdict(at, &verdict_message(&verdict));
+    }
+}
+
+/// What the window draws of the true robot.
+pub fn true_body(s: &MeasuredState) -> crate::ui::scene::TrueBody {
+    use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+    let v = |p: [f32; 3]| Vector3::new(p[0], p[1], p[2]);
+    let [x, y, z, w] = s.orientation_xyzw;
+    let world_from_body = Isometry3::from_parts(
+        Translation3::from(v(s.position_m)),
+        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+    );
+    let legs = std::array::from_fn(|l| {
+        let [c, f, t] = s.joint_points_m[l];
+        [v(c), v(f), v(t), v(s.feet[l].point_m)]
+    });
+    let contacts = std::array::from_fn(|l| {
+        let foot = s.feet[l];
+        let force = if foot.on {
+            v(foot.normal) * foot.normal_force_n
+        } else {
+            Vector3::zeros()
+        };
+        (v(foot.point_m), force)
+    });
+    crate::ui::scene::TrueBody {
+        world_from_body,
+        legs,
+        contacts,
+        com: v(s.com_m),
+    }
+}
+
+impl crate::sources::Source for PhysicsSource {
+    fn title(&self) -> String {
+        "quadwalk-viewer — physics".to_owned()
+    }
+
+    fn advance(
+        &mut self,
+        dt_s: f64,
+        sink: &mut dyn crate::sources::TickSink,
+    ) -> Result<(), crate::Error> {
+        self.steered.controls.update(dt_s as f32);
+        let command = self.steered.controls.command();
+        let rate_hz = self.sim.rate_hz();
+        for _ in 0..self.clock.due(dt_s) {
+            let out = *self.sim.step(&command);
+            let at = crate::sources::sim::tick_time_ns(out.tick, rate_hz);
+            self.steered.log.record(at, &command, &out)?;
+            self.steered
+                .log
+                .record_physics(at, &self.sim.state_message())?;
+            sink.tick(crate::sources::sim::tick_time_s(out.tick, rate_hz), &out);
+        }
+        self.view = true_body(self.sim.state());
+        Ok(())
+    }
+
+    fn current(&self) -> &TickOutput {
+        self.sim.last()
+    }
+
+    fn status(&self) -> crate::sources::Status {
+        let fallen = self.sim.verdict().fell.is_some();
+        crate::sources::Status {
+            name: if fallen { "physics: FALLEN" } else { "physics" }.to_owned(),
+            time_s: crate::sources::sim::tick_time_s(self.sim.last().tick, self.sim.rate_hz()),
+            rate_hz: self.sim.rate_hz(),
+            log: self.steered.log.status().to_owned(),
+            mode: Some(quadwalk_log::mode_name(self.steered.controls.mode).to_owned()),
+        }
+    }
+
+    fn panel(&mut self, ui: &mut egui::Ui) {
+        let s = *self.sim.state();
+        let out = *self.sim.last();
+        let v = self.sim.verdict();
+        let tilt = s.body_up()[2].clamp(-1.0, 1.0).acos().to_degrees();
+        let speed = s.linear_velocity_m_s[0].hypot(s.linear_velocity_m_s[1]);
+        let odometry = out.world_from_body.translation.vector;
+        let drift = (s.position_m[0] - odometry.x).hypot(s.position_m[1] - odometry.y);
+        let slip = s
+            .feet
+            .iter()
+            .filter(|f| f.on)
+            .map(|f| f.slip_speed_m_s)
+            .fold(0.0f32, f32::max);
+        let feet: String = s
+            .feet
+            .iter()
+            .map(|f| if f.on { '+' } else { '.' })
+            .collect();
+        ui.label(egui::RichText::new("physics").strong());
+        ui.label(format!(
+            "tilt {tilt:.1}° (worst {:.1}°)  height {:.3} m",
+            v.worst_tilt_rad.to_degrees(),
+            s.position_m[2]
+                - self
+                    .params
+                    .terrain
+                    .height_at(s.position_m[0], s.position_m[1])
+        ));
+        ui.label(format!(
+            "speed {speed:.2} m/s (commanded {:.2})  drift {drift:.3} m",
+            out.ground_speed_mps
+        ));
+        let margin = if s.support_margin_m == f32::MIN {
+            "none: no foot down".to_owned()
+        } else {
+            format!("{:+.3} m", s.support_margin_m)
+        };
+        ui.label(format!(
+            "feet {feet}  slip {slip:.2} m/s (worst {:.2})  margin {margin}",
+            v.worst_slip_m_s
+        ));
+        match v.fell {
+            None => ui.label(format!("upright  pushes {}", self.pushes)),
+            Some((t, _)) => ui.label(
+                egui::RichText::new(format!("FALLEN at {t:.1} s (Backspace resets)"))
+                    .color(egui::Color32::from_rgb(255, 90, 70)),
+            ),
+        };
+        ui.separator();
+        let max_speed_mps = self.robot.config.gait.max_speed_mps;
+        crate::ui::hud::sliders(ui, &mut self.steered.controls, max_speed_mps);
+    }
+
+    fn steered(&mut self) -> Option<&mut crate::sources::Steered> {
+        Some(&mut self.steered)
+    }
+
+    fn keys(&self) -> &'static [(&'static str, &'static str)] {
+        PHYSICS_KEY_HELP
+    }
+
+    fn key(
+        &mut self,
+        key: crate::ui::input::Key,
+        pressed: bool,
+    ) -> Option<crate::ui::input::Action> {
+        use crate::ui::input::Key;
+        match key {
+            Key::P if pressed => {
+                let s = self.sim.state();
+                let [x, y, z, w] = s.orientation_xyzw;
+                // The body's y axis in the world.
+                let left = [
+                    2.0 * (x * y - w * z),
+                    1.0 - 2.0 * (x * x + z * z),
+                    2.0 * (y * z + w * x),
+                ];
+                self.sim.push(left.map(|c| c * PUSH_N_S));
+                self.pushes += 1;
+                None
+            }
+            Key::Backspace if pressed => {
+                self.report();
+                match PhysicsSim::new(&self.robot, self.params, self.sim.rate_hz()) {
+                    Ok(sim) => {
+                        self.sim = sim;
+                        self.pushes = 0;
+                        self.view = true_body(self.sim.state());
+                        self.steered.controls.release_all();
+                    }
+                    Err(e) => eprintln!("quadwalk-viewer: reset: {e}"),
+                }
+                Some(crate::ui::input::Action::Restart)
+            }
+            _ => self.steered.controls.key(key, pressed),
+        }
+    }
+
+    fn close(&mut self) {
+        self.report();
+    }
+
+    fn physical(&self) -> Option<&crate::ui::scene::TrueBody> {
+        Some(&self.view)
     }
 }

@@ -23,13 +23,45 @@ pub fn tick_time_s(tick: u64, rate_hz: u32) -> f64 {
     tick as f64 / f64::from(rate_hz.max(1))
 }
 
+/// Wall time turned into control ticks at a fixed rate: elapsed time accumulates (at most
+/// [`MAX_CATCH_UP_S`] of it) and every whole period of it is one tick due.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Clock {
+    rate_hz: u32,
+    accumulator_s: f64,
+}
+
+impl Clock {
+    /// A clock at `rate_hz`, nothing accumulated.
+    pub fn new(rate_hz: u32) -> Clock {
+        Clock {
+            rate_hz: rate_hz.max(1),
+            accumulator_s: 0.0,
+        }
+    }
+
+    /// Adds `elapsed_s` of wall time; returns the ticks now due (and takes them off).
+    pub fn due(&mut self, elapsed_s: f64) -> u32 {
+        if elapsed_s.is_finite() && elapsed_s > 0.0 {
+            self.accumulator_s = (self.accumulator_s + elapsed_s).min(MAX_CATCH_UP_S);
+        }
+        let dt = 1.0 / f64::from(self.rate_hz);
+        let mut n = 0;
+        while self.accumulator_s + 1e-12 >= dt {
+            self.accumulator_s -= dt;
+            n += 1;
+        }
+        n
+    }
+}
+
 /// The body and its clock.
 #[derive(Clone, Debug)]
 pub struct Sim {
     body: Body,
     rate_hz: u32,
     dt_s: f32,
-    accumulator_s: f64,
+    clock: Clock,
     last: TickOutput,
 }
 
@@ -47,7 +79,7 @@ impl Sim {
             body,
             rate_hz,
             dt_s: 1.0 / rate_hz as f32,
-            accumulator_s: 0.0,
+            clock: Clock::new(rate_hz),
             last,
         })
     }
@@ -96,16 +128,10 @@ impl Sim {
         command: &Command,
         mut on_tick: impl FnMut(&TickOutput),
     ) -> u32 {
-        if elapsed_s.is_finite() && elapsed_s > 0.0 {
-            self.accumulator_s = (self.accumulator_s + elapsed_s).min(MAX_CATCH_UP_S);
-        }
-        let dt = 1.0 / f64::from(self.rate_hz);
-        let mut n = 0;
-        while self.accumulator_s + 1e-12 >= dt {
-            self.accumulator_s -= dt;
+        let n = self.clock.due(elapsed_s);
+        for _ in 0..n {
             let out = *self.step(command);
             on_tick(&out);
-            n += 1;
         }
         n
     }

@@ -74,6 +74,10 @@ pub enum Key {
     Escape,
     /// Tab: show / hide the HUD.
     Tab,
+    /// P: push the robot (on the physics).
+    P,
+    /// Backspace: reset the robot (on the physics).
+    Backspace,
 }
 
 impl Key {
@@ -131,6 +135,8 @@ pub fn key_from_winit(code: winit::keyboard::KeyCode) -> Option<Key> {
         K::KeyL => Key::L,
         K::Escape => Key::Escape,
         K::Tab => Key::Tab,
+        K::KeyP => Key::P,
+        K::Backspace => Key::Backspace,
         _ => return None,
     })
 }
@@ -144,6 +150,8 @@ pub enum Action {
     Quit,
     /// Show or hide the HUD.
     ToggleHud,
+    /// The source started over (a reset robot): the trails and plots are stale.
+    Restart,
 }
 
 /// The key help shown in the HUD and the README.

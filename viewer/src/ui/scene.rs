@@ -43,6 +43,8 @@ pub mod color {
     pub const SUPPORT: Rgba = [0.30, 0.95, 0.40, 1.0];
     /// Centre of mass and its projection.
     pub const COM: Rgba = [1.00, 0.25, 0.90, 1.0];
+    /// The ground's force on a foot, on the physics.
+    pub const FORCE: Rgba = [1.00, 0.35, 0.20, 1.0];
 }
 
 /// Joint point diameter, pixels.
@@ -173,6 +175,8 @@ pub struct SceneOptions {
     pub grid_half_m: f32,
     /// Draw the foot trails.
     pub trails: bool,
+    /// Draw the commanded robot as a ghost (dim, thin): the true one is drawn over it.
+    pub ghost: bool,
 }
 
 impl Default for SceneOptions {
@@ -181,6 +185,7 @@ impl Default for SceneOptions {
             grid_step_m: 0.1,
             grid_half_m: 1.5,
             trails: true,
+            ghost: false,
         }
     }
 }
@@ -245,11 +250,16 @@ pub fn build(view: &BodyView, trails: &Trails, options: &SceneOptions, out: &mut
     out.polyline(&support, true, 2.5, color::SUPPORT);
 
     // Legs and joints.
+    let (leg_px, leg_dim) = if options.ghost {
+        (2.0, GHOST_DIM)
+    } else {
+        (LEG_PX, 1.0)
+    };
     for leg in LegId::ALL {
         let i = leg.index();
         let p = &view.legs[i];
         let chain = [p.coax, p.femur, p.tibia, p.foot].map(|q| arr(&view.world(&q)));
-        out.polyline(&chain, false, LEG_PX, leg_color(leg));
+        out.polyline(&chain, false, leg_px, dim(leg_color(leg), leg_dim));
         let foot = if view.stance[i] {
             color::FOOT_STANCE
         } else {
@@ -274,6 +284,83 @@ pub fn build(view: &BodyView, trails: &Trails, options: &SceneOptions, out: &mut
     out.line(arr(&com), arr(&com_ground), 1.5, dim(color::COM, 0.7));
     out.point(arr(&com), 12.0, color::COM);
     out.point(arr(&com_ground), 8.0, dim(color::COM, 0.8));
+}
+
+/// How bright the commanded robot is drawn under the true one.
+pub const GHOST_DIM: f32 = 0.4;
+
+/// An arrow's length per newton of the ground's force on a foot, metres (a foot carrying a
+/// quarter of the 1.39 kg robot's weight, 3.4 N: 34 mm).
+pub const ARROW_M_PER_N: f32 = 0.01;
+
+/// The robot as the physics has it, drawn over the commanded one.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrueBody {
+    /// `world → base_link`.
+    pub world_from_body: Isometry3<f32>,
+    /// Each leg's coax, femur and tibia joint and its foot, world frame, `[leg][point]`.
+    pub legs: [[Vector3<f32>; 4]; 4],
+    /// Each foot's contact point and the ground's force on it, N (zero when off).
+    pub contacts: [(Vector3<f32>, Vector3<f32>); 4],
+    /// The centre of mass, world frame.
+    pub com: Vector3<f32>,
+}
+
+/// Draws the true robot into `out` (after [`build`] with [`SceneOptions::ghost`]): the body's
+/// outline and axes, the legs at full width, the feet, the contact forces as arrows and the
+/// centre of mass with its plumb line.
+pub fn true_body(body: &TrueBody, out: &mut Batches) {
+    let coax: Vec<[f32; 3]> = [
+        LegId::LeftFront,
+        LegId::RightFront,
+        LegId::RightRear,
+        LegId::LeftRear,
+    ]
+    .iter()
+    .map(|l| arr(&body.legs[l.index()][0]))
+    .collect();
+    out.polyline(&coax, true, 3.0, color::BODY);
+    let origin = body.world_from_body.translation.vector;
+    for (axis, c) in [
+        (Vector3::x(), color::AXIS_X),
+        (Vector3::y(), color::AXIS_Y),
+        (Vector3::z(), color::AXIS_Z),
+    ] {
+        let tip = body
+            .world_from_body
+            .transform_point(&(axis * 0.08).into())
+            .coords;
+        out.line(arr(&origin), arr(&tip), 3.0, c);
+    }
+    for leg in LegId::ALL {
+        let chain = body.legs[leg.index()].map(|p| arr(&p));
+        out.polyline(&chain, false, LEG_PX, leg_color(leg));
+        for p in &chain[..3] {
+            out.point(*p, JOINT_PX, color::JOINT);
+        }
+        let (point, force) = body.contacts[leg.index()];
+        let on = force.norm() > 0.0;
+        out.point(
+            chain[3],
+            10.0,
+            if on {
+                color::FOOT_STANCE
+            } else {
+                color::FOOT_SWING
+            },
+        );
+        if on {
+            out.line(
+                arr(&point),
+                arr(&(point + force * ARROW_M_PER_N)),
+                3.0,
+                color::FORCE,
+            );
+        }
+    }
+    let ground = Vector3::new(body.com.x, body.com.y, 0.001);
+    out.line(arr(&body.com), arr(&ground), 1.5, dim(color::COM, 0.7));
+    out.point(arr(&body.com), 12.0, color::COM);
 }
 
 fn grid(view: &BodyView, options: &SceneOptions, out: &mut Batches) {
