@@ -152,6 +152,62 @@ fn a_script_on_the_virtual_robot_logs_what_the_host_run_logs() {
     assert!(moved.x > 0.2, "the body moved {moved:?}");
 }
 
+/// The robot application on the physics (`quadwalk-virtual --physics`), played the script over
+/// the link, commands what the direct run on the physics (`--headless --physics`) commands,
+/// message for message: the physics under it changes nothing the core sends (the core runs
+/// open loop), and both simulated robots walk the script upright. What the physics measured is
+/// not on the link; the two physical robots differ by the virtual robot's boot (limp, then
+/// standing up, then standing until the host came).
+#[test]
+fn a_script_on_the_virtual_robot_on_the_physics_commands_what_the_direct_physics_run_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = write_script(dir.path(), "walk.toml", &script_with_the_robots_settings());
+    let direct = dir.path().join("direct.mcap");
+    let on_robot = dir.path().join("robot.mcap");
+    let mut args = script_args(&script, &direct, None);
+    args.push("--physics".to_owned());
+    let said = viewer(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(said.contains("physics: upright for 4.0 s"), "{said}");
+
+    let files = quadwalk_model::Robot::default_robot();
+    let robot = VirtualRobot::spawn(Options {
+        transport: Transport::Pty { link: None },
+        physics: Some(quadwalk_virtual::PhysicsOptions {
+            robot: files,
+            params: quadwalk_physics::PhysicsParams::default(),
+        }),
+        ..Options::default()
+    })
+    .unwrap();
+    let said = run_script(&script, &on_robot, Some(&robot.endpoint().port_name()));
+    assert!(said.contains("ran 400 ticks"), "{said}");
+    let status = robot.stop().unwrap();
+    let physics = status.physics.unwrap();
+    assert!(physics.verdict.upright(), "{}", physics.verdict);
+
+    let (a, b) = (
+        LogReader::open(&direct).unwrap(),
+        LogReader::open(&on_robot).unwrap(),
+    );
+    let ticks_a: Vec<_> = a.ticks().map(Result::unwrap).collect();
+    let ticks_b: Vec<_> = b.ticks().map(Result::unwrap).collect();
+    assert_eq!(ticks_a.len(), 400);
+    assert_eq!(ticks_a, ticks_b);
+    let commands_a: Vec<_> = a.commands().map(Result::unwrap).collect();
+    let commands_b: Vec<_> = b.commands().map(Result::unwrap).collect();
+    assert_eq!(commands_a, commands_b);
+    // Only the direct run has the physics channels.
+    assert_eq!(
+        a.messages::<Vec<u8>>(quadwalk_log::channels::PHYSICS_STATE)
+            .count(),
+        400
+    );
+    assert!(
+        b.channel(quadwalk_log::channels::PHYSICS_STATE.topic)
+            .is_none()
+    );
+}
+
 /// Waits for the first event `wanted` accepts.
 fn wait_for(link: &mut RobotLink, what: &str, wanted: impl Fn(&LinkEvent) -> bool) {
     let until = Instant::now() + Duration::from_secs(20);
