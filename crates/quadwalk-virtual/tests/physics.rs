@@ -47,5 +47,9 @@ fn the_robot_application_stands_and_walks_the_simulated_robot() {
     let moved = walked.state.position_m[0] - s.position_m[0];
     assert!(moved > 0.1, "the simulated robot walked {moved} m");
     assert!(walked.verdict.upright(), "{}", walked.verdict);
-    assert!(walked.verdict.odometry_distance_m() > 0.1, "{}", walked.verdict);
+    assert!(
+        walked.verdict.odometry_distance_m() > 0.1,
+        "{}",
+        walked.verdict
+    );
 }
