@@ -232,13 +232,13 @@ impl RawWorld {
         }
         if let Some(s) = &self.rough {
             let r = s.get_ref();
-            let feature = Feature::Rough {
+            let feature = Feature::Rough(quadwalk_physics::RoughPatch {
                 seed: r.seed.unwrap_or(0),
                 height_m: r.height,
                 cell_m: r.cell.unwrap_or(0.05),
                 length_m: r.length.unwrap_or(2.0),
                 width_m: r.width.unwrap_or(1.0),
-            };
+            });
             features.push((
                 s.span().start,
                 "rough",
@@ -1000,7 +1000,7 @@ action = "stand"           # or "home"
         let s = ok("duration = 5.0\n[world]\nrough = { height = 0.01, seed = 4, start = 1.0 }\n");
         assert!(matches!(
             s.world.unwrap().terrain.feature,
-            Feature::Rough { seed: 4, .. }
+            Feature::Rough(quadwalk_physics::RoughPatch { seed: 4, .. })
         ));
         assert_eq!(ok("duration = 5.0\n").world, None);
     }

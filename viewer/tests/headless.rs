@@ -16,13 +16,14 @@ fn viewer(args: &[&str]) -> Output {
 
 /// Runs `--headless --script SCRIPT --mcap MCAP`, asserts it succeeded, returns its stdout.
 fn run_headless(script: &str, mcap: &Path) -> String {
-    let out = viewer(&[
-        "--headless",
-        "--script",
-        script,
-        "--mcap",
-        &mcap.display().to_string(),
-    ]);
+    run_headless_with(&[], script, mcap)
+}
+
+/// [`run_headless`] with more flags.
+fn run_headless_with(flags: &[&str], script: &str, mcap: &Path) -> String {
+    let mcap = mcap.display().to_string();
+    let args = ["--headless", "--script", script, "--mcap", &mcap];
+    let out = viewer(&[&args[..], flags].concat());
     assert!(
         out.status.success(),
         "{}",
@@ -202,20 +203,8 @@ fn a_physics_run_logs_what_it_measured_and_its_verdict_the_same_every_time() {
     let script = write(dir.path(), "p.toml", PHYSICS_SCRIPT);
     let run = |name: &str| {
         let mcap = dir.path().join(name);
-        let out = viewer(&[
-            "--headless",
-            "--physics",
-            "--script",
-            &script,
-            "--mcap",
-            &mcap.display().to_string(),
-        ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        (mcap, String::from_utf8_lossy(&out.stdout).into_owned())
+        let stdout = run_headless_with(&["--physics"], &script, &mcap);
+        (mcap, stdout)
     };
     let (a, stdout) = run("a.mcap");
     let (b, _) = run("b.mcap");

@@ -6,7 +6,7 @@
 //! `cargo run --release -p quadwalk-physics --example demands`
 #![allow(clippy::print_stdout)]
 
-use quadwalk_core::{Body, Command, Gait, Joint, Steering};
+use quadwalk_core::{Body, Gait, Joint};
 use quadwalk_physics::PhysicsParams;
 use std::process::ExitCode;
 
@@ -19,29 +19,13 @@ fn main() -> ExitCode {
         p.servo_20kg.no_load_speed_rad_s, p.servo_35kg.no_load_speed_rad_s
     );
     println!("gait          speed  coax  femur  tibia (rad/s)  compensation shift (m/s)");
-    let gaits = [
-        Gait::Walk,
-        Gait::Trot,
-        Gait::Pace,
-        Gait::Canter,
-        Gait::JackSparrow,
-        Gait::Bound,
-    ];
-    for gait in gaits {
+    for gait in Gait::NAMED {
         for speed_mps in [0.1, 0.3] {
             let Ok(mut body) = Body::new(robot.config) else {
                 eprintln!("demands: the default robot's configuration is invalid");
                 return ExitCode::from(2);
             };
-            let command = Command {
-                steering: Steering {
-                    forward: 1.0,
-                    speed_mps,
-                    ..Steering::STAND
-                },
-                gait,
-                ..Command::STAND
-            };
+            let command = quadwalk_physics::walking(gait, [1.0, 0.0, 0.0], speed_mps);
             let mut last = body.tick(dt, &command);
             let mut worst = [0.0f32; 3];
             let mut worst_shift = 0.0f32;

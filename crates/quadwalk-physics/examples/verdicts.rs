@@ -5,24 +5,12 @@
 //! (all sections when none is named). Each line is one run's verdict.
 #![allow(clippy::print_stdout)]
 
-use quadwalk_core::{Command, Gait, RobotConfig, Steering};
+use quadwalk_core::{Command, Gait, RobotConfig};
 use quadwalk_model::Robot;
-use quadwalk_physics::{DIRECTIONS, FallRule, Feature, PhysicsParams, Terrain, Trial, Verdict};
+use quadwalk_physics::{
+    DIRECTIONS, Feature, PhysicsParams, Terrain, Trial, Verdict, walking as walk,
+};
 use std::process::ExitCode;
-
-fn walk(gait: Gait, [forward, left, turn]: [f32; 3], speed_mps: f32) -> Command {
-    Command {
-        steering: Steering {
-            forward,
-            left,
-            turn,
-            speed_mps,
-            ..Steering::STAND
-        },
-        gait,
-        ..Command::STAND
-    }
-}
 
 fn judge(
     robot: &Robot,
@@ -30,9 +18,7 @@ fn judge(
     command: &Command,
     seconds: f64,
 ) -> Result<Verdict, String> {
-    let mut trial =
-        Trial::new(robot, params, 100, FallRule::default()).map_err(|e| e.to_string())?;
-    Ok(trial.run(command, seconds, true))
+    Trial::judge(robot, params, command, seconds).map_err(|e| e.to_string())
 }
 
 fn with_gait(robot: &Robot, stance: f32, compensation: bool) -> Robot {
@@ -96,14 +82,7 @@ fn main() -> ExitCode {
         }
         if wants("gaits") {
             println!("## gaits forward, 6 s");
-            for gait in [
-                Gait::Walk,
-                Gait::Trot,
-                Gait::Pace,
-                Gait::Canter,
-                Gait::JackSparrow,
-                Gait::Bound,
-            ] {
+            for gait in Gait::NAMED {
                 for speed in [0.1, 0.3] {
                     let v = judge(&robot, p, &walk(gait, [1.0, 0.0, 0.0], speed), 6.0)?;
                     line(&format!("{gait:?} {speed} m/s"), &v);
@@ -129,13 +108,13 @@ fn main() -> ExitCode {
                 ("step -15 mm", Feature::Step { height_m: -0.015 }),
                 (
                     "rough 10 mm",
-                    Feature::Rough {
+                    Feature::Rough(quadwalk_physics::RoughPatch {
                         seed: 1,
                         height_m: 0.01,
                         cell_m: 0.05,
                         length_m: 2.0,
                         width_m: 1.0,
-                    },
+                    }),
                 ),
             ];
             for (name, feature) in cases {

@@ -31,6 +31,6 @@ pub use physics::{
     stand_pulses,
 };
 pub use servo::{ARMATURE_KG_M2, KG_CM_NM, ServoParams, angle_from_pulse, rad_per_us};
-pub use terrain::{Feature, Terrain, TerrainError};
-pub use trial::{DIRECTIONS, Rig, Trial, pulses_of};
+pub use terrain::{Feature, RoughPatch, Terrain, TerrainError};
+pub use trial::{DIRECTIONS, Rig, Trial, pulses_of, walking};
 pub use verdict::{ContactStats, FallReason, FallRule, Judge, Track, Verdict, yaw_pitch_roll};

@@ -27,20 +27,61 @@ pub enum Feature {
         /// The step's height, m.
         height_m: f32,
     },
-    /// A patch of square cells `cell_m` wide, `length_m` long from the start line and `width_m`
-    /// across, each raised to a height drawn uniformly in `[0, height_m]` from `seed`.
-    Rough {
-        /// The random seed (the same seed, the same patch).
-        seed: u64,
-        /// The highest cell, m.
-        height_m: f32,
-        /// The side of a cell, m.
-        cell_m: f32,
-        /// The patch's length along the direction, m.
-        length_m: f32,
-        /// The patch's width across the direction, m.
-        width_m: f32,
-    },
+    /// A rough patch from the start line on.
+    Rough(RoughPatch),
+}
+
+/// A patch of square cells `cell_m` wide, `length_m` long from the start line and `width_m`
+/// across (centred on the direction's line through the origin), each raised to a height drawn
+/// uniformly in `[0, height_m]` from `seed`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RoughPatch {
+    /// The random seed (the same seed, the same patch).
+    pub seed: u64,
+    /// The highest cell, m.
+    pub height_m: f32,
+    /// The side of a cell, m.
+    pub cell_m: f32,
+    /// The patch's length along the direction, m.
+    pub length_m: f32,
+    /// The patch's width across the direction, m.
+    pub width_m: f32,
+}
+
+impl RoughPatch {
+    fn is_valid(&self) -> bool {
+        let (nu, nv) = self.cells();
+        (0.0..=0.1).contains(&self.height_m)
+            && (0.005..=1.0).contains(&self.cell_m)
+            && self.length_m > 0.0
+            && self.length_m <= 20.0
+            && self.width_m > 0.0
+            && self.width_m <= 20.0
+            && nu.saturating_mul(nv) <= 100_000
+    }
+
+    /// Cells along and across.
+    fn cells(&self) -> (u64, u64) {
+        let n = |l: f32| (l / self.cell_m).ceil().clamp(0.0, 1e9) as u64;
+        (n(self.length_m), n(self.width_m))
+    }
+
+    /// Cell `(i, j)`'s height: uniform in `[0, height_m]`.
+    fn cell_height(&self, i: u64, j: u64) -> f32 {
+        let bits =
+            splitmix64(self.seed ^ splitmix64(i.wrapping_mul(0x1_0000_0001) ^ (j << 32 | j)));
+        unit(bits) * self.height_m
+    }
+
+    /// The height `beyond` metres past the start line and `across` metres to its left.
+    fn height_at(&self, beyond: f32, across: f32) -> f32 {
+        let side = across + 0.5 * self.width_m;
+        if beyond >= self.length_m || !(0.0..self.width_m).contains(&side) {
+            return 0.0;
+        }
+        let cell = |d: f32| (d / self.cell_m).clamp(0.0, 1e9) as u64;
+        self.cell_height(cell(beyond), cell(side))
+    }
 }
 
 /// The ground the robot walks on. See the module documentation.
@@ -108,21 +149,12 @@ impl Terrain {
                     Err(TerrainError::Step)
                 }
             }
-            Feature::Rough {
-                height_m,
-                cell_m,
-                length_m,
-                width_m,
-                ..
-            } => {
-                let ok = (0.0..=0.1).contains(&height_m)
-                    && (0.005..=1.0).contains(&cell_m)
-                    && length_m > 0.0
-                    && length_m <= 20.0
-                    && width_m > 0.0
-                    && width_m <= 20.0
-                    && (length_m / cell_m).ceil() * (width_m / cell_m).ceil() <= 100_000.0;
-                if ok { Ok(()) } else { Err(TerrainError::Rough) }
+            Feature::Rough(patch) => {
+                if patch.is_valid() {
+                    Ok(())
+                } else {
+                    Err(TerrainError::Rough)
+                }
             }
         }
     }
@@ -143,20 +175,7 @@ impl Terrain {
             _ if beyond < 0.0 => 0.0,
             Feature::Slope { angle_rad } => beyond * angle_rad.tan(),
             Feature::Step { height_m } => height_m,
-            Feature::Rough {
-                seed,
-                height_m,
-                cell_m,
-                length_m,
-                width_m,
-            } => {
-                let side = across + 0.5 * width_m;
-                if beyond >= length_m || !(0.0..width_m).contains(&side) {
-                    return 0.0;
-                }
-                let (i, j) = ((beyond / cell_m) as u64, (side / cell_m) as u64);
-                cell_height(seed, i, j, height_m)
-            }
+            Feature::Rough(patch) => patch.height_at(beyond, across),
         }
     }
 
@@ -200,27 +219,19 @@ impl Terrain {
                 let centre = line + Vec3::new(HALF_SIDE_M, 0.0, height_m) + below;
                 add(half, centre, Rotation::IDENTITY);
             }
-            Feature::Rough {
-                seed,
-                height_m,
-                cell_m,
-                length_m,
-                width_m,
-            } => {
-                let (nu, nv) = (
-                    (length_m / cell_m).ceil() as u64,
-                    (width_m / cell_m).ceil() as u64,
-                );
+            Feature::Rough(patch) => {
+                let (nu, nv) = patch.cells();
+                let cell_m = patch.cell_m;
                 for i in 0..nu {
                     for j in 0..nv {
-                        let h = cell_height(seed, i, j, height_m);
+                        let h = patch.cell_height(i, j);
                         if h <= 0.0 {
                             continue;
                         }
                         // A block from the ground's underside up to its cell's height.
                         let centre = Vec3::new(
                             self.start_m + (i as f32 + 0.5) * cell_m,
-                            -0.5 * width_m + (j as f32 + 0.5) * cell_m,
+                            -0.5 * patch.width_m + (j as f32 + 0.5) * cell_m,
                             0.5 * (h - HALF_THICKNESS_M),
                         );
                         let block =
@@ -244,12 +255,6 @@ pub(crate) fn splitmix64(mut z: u64) -> u64 {
 /// A uniform number in `[0, 1)` from a 64-bit value (its top 24 bits).
 pub(crate) fn unit(bits: u64) -> f32 {
     (bits >> 40) as f32 / (1u64 << 24) as f32
-}
-
-/// Cell `(i, j)`'s height in a patch of `seed`: uniform in `[0, height_m]`.
-fn cell_height(seed: u64, i: u64, j: u64, height_m: f32) -> f32 {
-    let bits = splitmix64(seed ^ splitmix64(i.wrapping_mul(0x1_0000_0001) ^ (j << 32 | j)));
-    unit(bits) * height_m
 }
 
 #[cfg(test)]
@@ -278,13 +283,13 @@ mod tests {
     #[test]
     fn a_rough_patch_is_the_same_for_the_same_seed_and_stays_in_its_range() {
         let rough = |seed| Terrain {
-            feature: Feature::Rough {
+            feature: Feature::Rough(RoughPatch {
                 seed,
                 height_m: 0.01,
                 cell_m: 0.05,
                 length_m: 1.0,
                 width_m: 0.6,
-            },
+            }),
             direction_rad: 0.0,
             start_m: 0.3,
         };
@@ -317,13 +322,13 @@ mod tests {
             with(Feature::Step { height_m: 0.3 }).validate(),
             Err(TerrainError::Step)
         );
-        let tiny = Feature::Rough {
+        let tiny = Feature::Rough(RoughPatch {
             seed: 0,
             height_m: 0.01,
             cell_m: 0.001,
             length_m: 1.0,
             width_m: 1.0,
-        };
+        });
         assert_eq!(with(tiny).validate(), Err(TerrainError::Rough));
         let far = Terrain {
             start_m: f32::NAN,

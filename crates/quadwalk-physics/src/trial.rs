@@ -8,7 +8,7 @@
 
 use crate::physics::{CHANNELS, MeasuredState, Physics, PhysicsError, PhysicsParams};
 use crate::verdict::{ContactStats, FallRule, Judge, Track, Verdict, yaw_pitch_roll};
-use quadwalk_core::{Body, Command, TickOutput};
+use quadwalk_core::{Body, Command, Gait, Steering, TickOutput};
 use quadwalk_model::Robot;
 
 /// The core and the physics in step. See the module documentation.
@@ -160,6 +160,22 @@ pub const DIRECTIONS: [(&str, [f32; 3]); 7] = [
     ("in place", [0.0, 0.0, 1.0]),
 ];
 
+/// The command of a walk in `gait` with the `[forward, left, turn]` inputs at `speed_mps`, the
+/// rest of the steering standing's: the commands the verdicts judge.
+pub fn walking(gait: Gait, [forward, left, turn]: [f32; 3], speed_mps: f32) -> Command {
+    Command {
+        steering: Steering {
+            forward,
+            left,
+            turn,
+            speed_mps,
+            ..Steering::STAND
+        },
+        gait,
+        ..Command::STAND
+    }
+}
+
 /// The twelve pulses of a tick, by PCA9685 channel (unused channels 0).
 pub fn pulses_of(out: &TickOutput) -> [u16; CHANNELS] {
     let mut pulses = [0; CHANNELS];
@@ -201,6 +217,18 @@ impl Trial {
         self.rig
             .period(&self.last, &pulses, true, f64::from(self.dt_s));
         &self.last
+    }
+
+    /// A fresh trial of `robot` on `params` at 100 Hz with the default fall rule, `command` run
+    /// for `seconds` (stopping once fallen): its verdict.
+    pub fn judge(
+        robot: &Robot,
+        params: PhysicsParams,
+        command: &Command,
+        seconds: f64,
+    ) -> Result<Verdict, PhysicsError> {
+        let mut trial = Trial::new(robot, params, 100, FallRule::default())?;
+        Ok(trial.run(command, seconds, true))
     }
 
     /// Runs `command` for `seconds` of control ticks (stopping early once fallen when

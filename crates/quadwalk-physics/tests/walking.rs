@@ -3,29 +3,14 @@
 //! (same robot, parameters, commands and durations), which prints the whole table.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use quadwalk_core::{Command, Gait, Steering};
+use quadwalk_core::{Command, Gait};
 use quadwalk_model::Robot;
 use quadwalk_physics::{
-    DIRECTIONS, FallReason, FallRule, Feature, PhysicsParams, Terrain, Trial, Verdict,
+    DIRECTIONS, FallReason, Feature, PhysicsParams, Terrain, Trial, Verdict, walking as walk,
 };
 
-fn walk(gait: Gait, [forward, left, turn]: [f32; 3], speed_mps: f32) -> Command {
-    Command {
-        steering: Steering {
-            forward,
-            left,
-            turn,
-            speed_mps,
-            ..Steering::STAND
-        },
-        gait,
-        ..Command::STAND
-    }
-}
-
 fn judge(robot: &Robot, params: PhysicsParams, command: &Command, seconds: f64) -> Verdict {
-    let mut trial = Trial::new(robot, params, 100, FallRule::default()).unwrap();
-    trial.run(command, seconds, true)
+    Trial::judge(robot, params, command, seconds).unwrap()
 }
 
 fn forward() -> Command {
@@ -109,16 +94,8 @@ fn com_compensation_does_not_halve_the_tilt_it_raises_it() {
 #[test]
 fn every_gait_stays_up_at_two_speeds() {
     let robot = Robot::default_robot();
-    let gaits = [
-        Gait::Walk,
-        Gait::Trot,
-        Gait::Pace,
-        Gait::Canter,
-        Gait::JackSparrow,
-        Gait::Bound,
-    ];
     std::thread::scope(|s| {
-        for gait in gaits {
+        for gait in Gait::NAMED {
             let robot = &robot;
             s.spawn(move || {
                 for speed in [0.1, 0.3] {

@@ -3,6 +3,7 @@
 //! the log's `/physics/state`, the verdict at the end to `/physics/verdict`.
 
 use crate::script::World;
+use crate::ui::input::KEY_HELP;
 use quadwalk_core::{Command, Joint, LegId, TickOutput};
 use quadwalk_log::proto;
 use quadwalk_model::Robot;
@@ -163,25 +164,26 @@ pub fn verdict_message(v: &Verdict) -> proto::Verdict {
 /// 0.36 m/s to the whole 1.39 kg robot).
 pub const PUSH_N_S: f32 = 0.5;
 
-/// The keys of the window on the physics.
-pub const PHYSICS_KEY_HELP: &[(&str, &str)] = &[
-    ("W / S", "forward / back"),
-    ("A / D", "left / right"),
-    ("Q / E", "turn left / right"),
-    ("R / F", "height up / down"),
-    ("Up / Down", "pitch"),
-    ("Left / Right", "roll"),
-    ("Z / C", "yaw"),
-    ("1-6", "walk trot pace canter jack-sparrow bound"),
-    ("Space", "stop, stand"),
-    ("H", "home, level posture"),
+/// The physics' own keys.
+const PHYSICS_KEYS: [(&str, &str); 2] = [
     ("P", "push the robot to its left (0.5 N·s)"),
     ("Backspace", "reset: the robot stands at the start again"),
-    ("L", "start / stop log"),
-    ("Esc", "quit"),
-    ("Tab", "hide / show the HUD"),
-    ("mouse", "drag: orbit, right drag: pan, wheel: zoom"),
 ];
+
+/// The keys of the window on the physics: the live window's, then P and Backspace.
+pub const PHYSICS_KEY_HELP: &[(&str, &str)] = &with_physics_keys();
+
+const fn with_physics_keys() -> [(&'static str, &'static str); KEY_HELP.len() + 2] {
+    let mut out = [("", ""); KEY_HELP.len() + 2];
+    let mut i = 0;
+    while i < KEY_HELP.len() {
+        out[i] = KEY_HELP[i];
+        i += 1;
+    }
+    out[i] = PHYSICS_KEYS[0];
+    out[i + 1] = PHYSICS_KEYS[1];
+    out
+}
 
 /// The window on the physics: the core steered live as in the kinematic mode, its pulses
 /// driving the simulated robot, which is drawn solid over the commanded one and followed by

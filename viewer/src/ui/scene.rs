@@ -212,25 +212,11 @@ pub fn build(view: &BodyView, trails: &Trails, options: &SceneOptions, out: &mut
     out.clear();
     grid(view, options, out);
 
-    // Body outline through the four coax points, and the body frame axes.
-    let coax: Vec<[f32; 3]> = [
-        LegId::LeftFront,
-        LegId::RightFront,
-        LegId::RightRear,
-        LegId::LeftRear,
-    ]
-    .iter()
-    .map(|l| arr(&view.world(&view.legs[l.index()].coax)))
-    .collect();
-    out.polyline(&coax, true, 3.0, color::BODY);
-    let origin = view.world(&Vector3::zeros());
-    for (axis, c) in [
-        (Vector3::x(), color::AXIS_X),
-        (Vector3::y(), color::AXIS_Y),
-        (Vector3::z(), color::AXIS_Z),
-    ] {
-        out.line(arr(&origin), arr(&view.world(&(axis * 0.08))), 3.0, c);
-    }
+    outline(
+        &view.world_from_body,
+        |leg| view.world(&view.legs[leg.index()].coax),
+        out,
+    );
 
     // Trails under the legs.
     if options.trails {
@@ -286,6 +272,34 @@ pub fn build(view: &BodyView, trails: &Trails, options: &SceneOptions, out: &mut
     out.point(arr(&com_ground), 8.0, dim(color::COM, 0.8));
 }
 
+/// The body's outline through the four coax points (`coax`: a leg's, in the world) and its
+/// frame's axes.
+fn outline(
+    world_from_body: &Isometry3<f32>,
+    coax: impl Fn(LegId) -> Vector3<f32>,
+    out: &mut Batches,
+) {
+    let corners = [
+        LegId::LeftFront,
+        LegId::RightFront,
+        LegId::RightRear,
+        LegId::LeftRear,
+    ]
+    .map(|leg| arr(&coax(leg)));
+    out.polyline(&corners, true, 3.0, color::BODY);
+    let origin = world_from_body.translation.vector;
+    for (axis, c) in [
+        (Vector3::x(), color::AXIS_X),
+        (Vector3::y(), color::AXIS_Y),
+        (Vector3::z(), color::AXIS_Z),
+    ] {
+        let tip = world_from_body
+            .transform_point(&(axis * 0.08).into())
+            .coords;
+        out.line(arr(&origin), arr(&tip), 3.0, c);
+    }
+}
+
 /// How bright the commanded robot is drawn under the true one.
 pub const GHOST_DIM: f32 = 0.4;
 
@@ -310,28 +324,7 @@ pub struct TrueBody {
 /// outline and axes, the legs at full width, the feet, the contact forces as arrows and the
 /// centre of mass with its plumb line.
 pub fn true_body(body: &TrueBody, out: &mut Batches) {
-    let coax: Vec<[f32; 3]> = [
-        LegId::LeftFront,
-        LegId::RightFront,
-        LegId::RightRear,
-        LegId::LeftRear,
-    ]
-    .iter()
-    .map(|l| arr(&body.legs[l.index()][0]))
-    .collect();
-    out.polyline(&coax, true, 3.0, color::BODY);
-    let origin = body.world_from_body.translation.vector;
-    for (axis, c) in [
-        (Vector3::x(), color::AXIS_X),
-        (Vector3::y(), color::AXIS_Y),
-        (Vector3::z(), color::AXIS_Z),
-    ] {
-        let tip = body
-            .world_from_body
-            .transform_point(&(axis * 0.08).into())
-            .coords;
-        out.line(arr(&origin), arr(&tip), 3.0, c);
-    }
+    outline(&body.world_from_body, |leg| body.legs[leg.index()][0], out);
     for leg in LegId::ALL {
         let chain = body.legs[leg.index()].map(|p| arr(&p));
         out.polyline(&chain, false, LEG_PX, leg_color(leg));
