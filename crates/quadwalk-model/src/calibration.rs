@@ -2,6 +2,7 @@
 
 use crate::error::{ErrorKind, ModelError};
 use crate::lines::{line_of_offset, line_of_toml_key, one_line};
+use crate::servo_model::{KG_CM_NM, ServoModel, ServoModels};
 use quadwalk_core::{
     CalibrationError, ConfigError, ConfigField, Direction, GaitParams, Joint, LegId, Pca9685,
     PostureLimits, RobotConfig, ServoCalibration, ServoKind, StandingPose,
@@ -19,6 +20,46 @@ struct CalibrationFile {
     stand: Option<StandTable>,
     gait: Option<GaitTable>,
     posture: Option<PostureTable>,
+    servo_model: Option<ServoModelTables>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ServoModelTables {
+    #[serde(rename = "20kg")]
+    servo_20kg: Option<Spanned<ServoModelTable>>,
+    #[serde(rename = "35kg")]
+    servo_35kg: Option<Spanned<ServoModelTable>>,
+}
+
+/// One servo type's model, in datasheet units.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ServoModelTable {
+    stall_torque_kg_cm: Option<f32>,
+    no_load_s_per_60deg: Option<f32>,
+    deadband_us: Option<f32>,
+    full_duty_error_deg: Option<f32>,
+    armature_kg_m2: Option<f32>,
+}
+
+impl ServoModelTable {
+    /// `base` with what the table gives, converted to SI.
+    fn apply(&self, base: ServoModel) -> ServoModel {
+        let mut m = base;
+        if let Some(v) = self.stall_torque_kg_cm {
+            m.stall_torque_nm = v * KG_CM_NM;
+        }
+        if let Some(v) = self.no_load_s_per_60deg {
+            m.no_load_speed_rad_s = std::f32::consts::FRAC_PI_3 / v;
+        }
+        set(&mut m.deadband_us, self.deadband_us);
+        if let Some(v) = self.full_duty_error_deg {
+            m.full_duty_error_rad = v.to_radians();
+        }
+        set(&mut m.armature_kg_m2, self.armature_kg_m2);
+        m
+    }
 }
 
 #[derive(Deserialize)]
@@ -102,6 +143,7 @@ pub(crate) struct Calibration {
     pub gait: GaitParams,
     pub posture: PostureLimits,
     pub servo_move_speed_dps: f32,
+    pub servo_models: ServoModels,
 }
 
 impl ServoTable {
@@ -253,6 +295,23 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<Calibration, ModelError> {
         set(&mut posture.yaw_rad, p.yaw_rad);
         set(&mut posture.shift_m, p.shift_m);
     }
+    let mut servo_models = ServoModels::default();
+    if let Some(tables) = &parsed.servo_model {
+        for (table, slot, name) in [
+            (&tables.servo_20kg, &mut servo_models.servo_20kg, "20kg"),
+            (&tables.servo_35kg, &mut servo_models.servo_35kg, "35kg"),
+        ] {
+            let Some(table) = table else { continue };
+            *slot = table.get_ref().apply(*slot);
+            if !slot.is_valid() {
+                return Err(ModelError::new(
+                    file,
+                    at(table.span().start),
+                    ErrorKind::ServoModel(name),
+                ));
+            }
+        }
+    }
     Ok(Calibration {
         servos,
         pca9685: Pca9685 {
@@ -265,6 +324,7 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<Calibration, ModelError> {
         servo_move_speed_dps: parsed
             .servo_move_speed_dps
             .unwrap_or(seed.servo_move_speed_dps),
+        servo_models,
     })
 }
 

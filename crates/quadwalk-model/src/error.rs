@@ -205,6 +205,11 @@ pub enum ErrorKind {
     /// A servo that quadwalk needs has no `[servo.NAME]` table.
     #[error("missing servo table [servo.{0}]")]
     MissingServo(String),
+    /// A `[servo_model.TYPE]` table whose values are out of range.
+    #[error(
+        "servo_model.{0}: stall torque, no-load time, full-duty error must be positive and finite, deadband and armature at least 0"
+    )]
+    ServoModel(&'static str),
     /// A `[servo.NAME]` table names no joint of quadwalk.
     #[error("unknown servo `{0}` (servos are named like the joints: lf_coax … rr_tibia)")]
     UnknownServo(String),

@@ -54,6 +54,7 @@ mod error;
 mod lines;
 mod physical;
 mod robot;
+mod servo_model;
 mod urdf;
 
 pub use calibration::to_calibration_toml;
@@ -66,6 +67,7 @@ pub use robot::{
     CALIBRATION_FILE, DEFAULT_CALIBRATION, DEFAULT_URDF, LIMIT_TOLERANCE_RAD, LimitMismatch, Robot,
     URDF_FILE,
 };
+pub use servo_model::{ARMATURE_KG_M2, KG_CM_NM, ServoModel, ServoModels};
 pub use urdf::{
     BASE_LINK, GEOMETRY_TOLERANCE_M, MASS_TOLERANCE_KG, SERVO_VELOCITY_RAD_S, foot_joint_name,
     joint_limits_rad, servo_effort_nm, to_urdf,

@@ -2,6 +2,7 @@
 
 use crate::calibration::{self, locate_config_error};
 use crate::error::{ErrorKind, ModelError};
+use crate::servo_model::ServoModels;
 use crate::urdf::{self, joint_limits_rad};
 use quadwalk_core::{Joint, LegId, RobotConfig};
 use std::path::Path;
@@ -36,6 +37,8 @@ pub struct Robot {
     pub urdf: String,
     /// The calibration file's text.
     pub calibration: String,
+    /// How each servo type behaves, for the physics (the calibration's `[servo_model.*]`).
+    pub servo_models: ServoModels,
     /// The URDF's joint limits, `[leg][joint]` `[lower, upper]`, radians.
     urdf_limits_rad: [[[f64; 2]; 3]; 4],
 }
@@ -126,6 +129,7 @@ impl Robot {
             config,
             urdf: urdf.to_owned(),
             calibration: calibration.to_owned(),
+            servo_models: c.servo_models,
             urdf_limits_rad: description.limits_rad,
         })
     }
@@ -140,6 +144,7 @@ impl Robot {
             config: RobotConfig::SEED,
             urdf: DEFAULT_URDF.to_owned(),
             calibration: DEFAULT_CALIBRATION.to_owned(),
+            servo_models: ServoModels::default(),
             urdf_limits_rad: seed_limits(),
         })
     }

@@ -302,6 +302,38 @@ fn unknown_key() {
 }
 
 #[test]
+fn a_servo_model_out_of_range_or_misspelt_names_its_line() {
+    let line = line_of(TOML, "[servo_model.35kg]", "[servo_model.35kg]");
+    let bad = replace_after(
+        TOML,
+        "[servo_model.35kg]",
+        "no_load_s_per_60deg = 0.13",
+        "no_load_s_per_60deg = -0.13",
+    );
+    check(
+        &toml_error(&bad),
+        TOML_NAME,
+        Some(line),
+        "servo_model.35kg: stall torque, no-load time, full-duty error must be positive",
+    );
+    let line = line_of(TOML, "[servo_model.20kg]", "deadband_us");
+    let bad = replace_after(TOML, "[servo_model.20kg]", "deadband_us", "dead_band_us");
+    check(
+        &toml_error(&bad),
+        TOML_NAME,
+        Some(line),
+        "unknown field `dead_band_us`",
+    );
+    let bad = TOML.replace("[servo_model.35kg]", "[servo_model.25kg]");
+    check(
+        &toml_error(&bad),
+        TOML_NAME,
+        Some(line_of(TOML, "[servo_model.35kg]", "[servo_model.35kg]")),
+        "unknown field `25kg`",
+    );
+}
+
+#[test]
 fn wrong_type_and_missing_key() {
     let line = line_of(TOML, "[servo.rf_tibia]", "type");
     let bad = replace_after(TOML, "[servo.rf_tibia]", "\"35kg\"", "\"25kg\"");

@@ -75,6 +75,33 @@ fn urdf_to_config_to_urdf_to_config() {
 }
 
 #[test]
+fn the_servo_models_are_the_calibrations_and_default_to_the_class_figures() {
+    let robot = Robot::default_robot();
+    assert_eq!(robot.servo_models, quadwalk_model::ServoModels::default());
+    let m = robot.servo_models.servo_35kg;
+    assert!((m.stall_torque_nm - 35.0 * quadwalk_model::KG_CM_NM).abs() < 1e-6);
+    assert!((m.no_load_speed_rad_s - 8.055).abs() < 1e-3);
+    // A key given overrides the class figure, in datasheet units; the rest stay.
+    let toml = DEFAULT_CALIBRATION.replace(
+        "stall_torque_kg_cm = 21.5       # torque at zero speed, at 6.8 V",
+        "stall_torque_kg_cm = 25.0",
+    );
+    let changed = load(DEFAULT_URDF, &toml).unwrap();
+    let m = changed.servo_models.servo_20kg;
+    assert!((m.stall_torque_nm - 25.0 * quadwalk_model::KG_CM_NM).abs() < 1e-6);
+    assert_eq!(
+        m.no_load_speed_rad_s,
+        quadwalk_model::ServoModel::SERVO_20KG.no_load_speed_rad_s
+    );
+    // Without the tables: the class figures.
+    let start = DEFAULT_CALIBRATION
+        .find("# How each servo type behaves")
+        .unwrap();
+    let without = load(DEFAULT_URDF, &DEFAULT_CALIBRATION[..start]).unwrap();
+    assert_eq!(without.servo_models, quadwalk_model::ServoModels::default());
+}
+
+#[test]
 fn the_generated_calibration_reads_back() {
     let seed = seed_with_the_mass_budget();
     let robot = load(DEFAULT_URDF, &to_calibration_toml(&seed)).unwrap();

@@ -7,16 +7,15 @@
 #![allow(clippy::print_stdout)]
 
 use quadwalk_core::{Body, Gait, Joint};
-use quadwalk_physics::PhysicsParams;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let robot = quadwalk_model::Robot::default_robot();
-    let p = PhysicsParams::default();
+    let servos = robot.servo_models;
     let dt = 0.01f32;
     println!(
         "servo no-load speed: 20 kg·cm {:.1} rad/s (coax, femur), 35 kg·cm {:.1} rad/s (tibia)",
-        p.servo_20kg.no_load_speed_rad_s, p.servo_35kg.no_load_speed_rad_s
+        servos.servo_20kg.no_load_speed_rad_s, servos.servo_35kg.no_load_speed_rad_s
     );
     println!("gait          speed  coax  femur  tibia (rad/s)  compensation shift (m/s)");
     for gait in Gait::NAMED {

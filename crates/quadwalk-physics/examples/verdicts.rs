@@ -147,41 +147,29 @@ fn main() -> ExitCode {
                 let r = with_mass(&robot, scale)?;
                 line(name, &judge(&r, p, &forward, 20.0)?);
             }
-            for scale in [0.0f32, 0.5, 2.0] {
-                let mut q = p;
-                q.servo_20kg.armature_kg_m2 *= scale;
-                q.servo_35kg.armature_kg_m2 *= scale;
-                line(
-                    &format!("armature x{scale}"),
-                    &judge(&robot, q, &forward, 20.0)?,
-                );
-            }
-            for scale in [0.5f32, 2.0] {
-                let mut q = p;
-                q.servo_20kg.full_duty_error_rad *= scale;
-                q.servo_35kg.full_duty_error_rad *= scale;
-                line(
-                    &format!("full-duty error x{scale}"),
-                    &judge(&robot, q, &forward, 20.0)?,
-                );
-            }
-            for scale in [0.5f32, 1.0, 2.0] {
-                let mut q = p;
-                q.servo_20kg.stall_torque_nm *= scale;
-                q.servo_35kg.stall_torque_nm *= scale;
-                line(
-                    &format!("stall torque x{scale}"),
-                    &judge(&robot, q, &walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2), 20.0)?,
-                );
-            }
-            for scale in [0.5f32, 2.0] {
-                let mut q = p;
-                q.servo_20kg.no_load_speed_rad_s *= scale;
-                q.servo_35kg.no_load_speed_rad_s *= scale;
-                line(
-                    &format!("no-load speed x{scale}"),
-                    &judge(&robot, q, &walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2), 20.0)?,
-                );
+            type Knob = fn(&mut quadwalk_model::ServoModel, f32);
+            let knobs: [(&str, &[f32], Knob); 4] = [
+                ("reflected inertia", &[0.0, 0.5, 2.0], |m, k| {
+                    m.armature_kg_m2 *= k
+                }),
+                ("full-duty error", &[0.5, 2.0], |m, k| {
+                    m.full_duty_error_rad *= k
+                }),
+                ("stall torque", &[0.5, 1.0, 2.0], |m, k| {
+                    m.stall_torque_nm *= k
+                }),
+                ("no-load speed", &[0.5, 2.0], |m, k| {
+                    m.no_load_speed_rad_s *= k
+                }),
+            ];
+            for (name, scales, knob) in knobs {
+                for &scale in scales {
+                    let mut r = robot.clone();
+                    for m in r.servo_models.each_mut() {
+                        knob(m, scale);
+                    }
+                    line(&format!("{name} x{scale}"), &judge(&r, p, &forward, 20.0)?);
+                }
             }
             for mu in [0.4f32, 1.2] {
                 let q = PhysicsParams {
@@ -190,7 +178,7 @@ fn main() -> ExitCode {
                 };
                 line(
                     &format!("friction {mu}"),
-                    &judge(&robot, q, &walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2), 20.0)?,
+                    &judge(&robot, q, &forward, 20.0)?,
                 );
             }
         }

@@ -5,7 +5,8 @@
 //! multibody standing on a ground with friction. It sits where the servo bus is (design §8):
 //! it receives the PCA9685 pulse of each channel ([`Physics::set_pulses`]), reads each back
 //! into a joint angle through the robot's calibration, and moves the joint with a hobby-servo
-//! model ([`ServoParams`]: stall torque, no-load speed, deadband). Each physics step
+//! model (the robot files' [`quadwalk_model::ServoModel`]: stall torque, no-load speed,
+//! deadband, reflected inertia). Each physics step
 //! ([`Physics::step`], 1 kHz by default, independent of the control rate) measures the
 //! [`MeasuredState`]: the body's true pose and velocity, each foot's contact, the joint
 //! angles and torques.
@@ -30,7 +31,7 @@ pub use physics::{
     CHANNELS, FootContact, JointState, MeasuredState, Physics, PhysicsError, PhysicsParams,
     stand_pulses,
 };
-pub use servo::{ARMATURE_KG_M2, KG_CM_NM, ServoParams, angle_from_pulse, rad_per_us};
+pub use servo::{angle_from_pulse, rad_per_us};
 pub use terrain::{Feature, RoughPatch, Terrain, TerrainError};
 pub use trial::{DIRECTIONS, Rig, Trial, pulses_of, walking};
 pub use verdict::{ContactStats, FallReason, FallRule, Judge, Track, Verdict, yaw_pitch_roll};

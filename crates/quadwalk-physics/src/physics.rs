@@ -1,10 +1,10 @@
 //! [`Physics`]: the multibody, the ground, the servos and the measured state.
 
 use crate::imu::{Imu, ImuParams, ImuReading};
-use crate::servo::{ServoParams, angle_from_pulse, rad_per_us};
+use crate::servo::{angle_from_pulse, rad_per_us};
 use crate::terrain::{Terrain, TerrainError};
-use quadwalk_core::{Body, Command, Joint, LegId, ServoKind, SupportPolygon, Vector2};
-use quadwalk_model::{Collision, CollisionShape, Robot};
+use quadwalk_core::{Body, Command, Joint, LegId, SupportPolygon, Vector2};
+use quadwalk_model::{Collision, CollisionShape, Robot, ServoModel};
 use rapier3d::prelude::*;
 
 /// Number of PCA9685 channels.
@@ -53,10 +53,6 @@ pub struct PhysicsParams {
     pub ground_friction: f32,
     /// Physics steps per second (default 1000).
     pub rate_hz: f32,
-    /// The 20 kg·cm servos ([`ServoParams::SERVO_20KG`]).
-    pub servo_20kg: ServoParams,
-    /// The 35 kg·cm servos ([`ServoParams::SERVO_35KG`]).
-    pub servo_35kg: ServoParams,
     /// rapier's solver iterations per step (default 4, rapier's default).
     pub solver_iterations: usize,
     /// rapier's internal Projected Gauss-Seidel iterations per solver iteration (default 3;
@@ -85,8 +81,6 @@ impl Default for PhysicsParams {
             gravity_m_s2: 9.806_65,
             ground_friction: 0.8,
             rate_hz: 1000.0,
-            servo_20kg: ServoParams::SERVO_20KG,
-            servo_35kg: ServoParams::SERVO_35KG,
             solver_iterations: 4,
             pgs_iterations: 3,
             allow_sleep: false,
@@ -110,12 +104,6 @@ impl PhysicsParams {
         if !(self.rate_hz.is_finite() && (10.0..=100_000.0).contains(&self.rate_hz)) {
             return Err(bad("rate_hz"));
         }
-        if !self.servo_20kg.is_valid() {
-            return Err(bad("servo_20kg"));
-        }
-        if !self.servo_35kg.is_valid() {
-            return Err(bad("servo_35kg"));
-        }
         if self.solver_iterations == 0 {
             return Err(bad("solver_iterations"));
         }
@@ -130,14 +118,6 @@ impl PhysicsParams {
         }
         self.terrain.validate()?;
         Ok(())
-    }
-
-    /// The parameters of a servo type.
-    pub fn servo(&self, kind: ServoKind) -> &ServoParams {
-        match kind {
-            ServoKind::Servo20Kg => &self.servo_20kg,
-            ServoKind::Servo35Kg => &self.servo_35kg,
-        }
     }
 }
 
@@ -240,7 +220,7 @@ pub fn stand_pulses(robot: &Robot) -> Result<[u16; CHANNELS], PhysicsError> {
 struct ServoJoint {
     handle: MultibodyJointHandle,
     channel: usize,
-    params: ServoParams,
+    params: ServoModel,
     deadband_rad: f32,
     target_rad: f32,
     duty: f32,
@@ -296,6 +276,10 @@ impl Physics {
         pulses: [u16; CHANNELS],
     ) -> Result<Physics, PhysicsError> {
         params.validate()?;
+        let models = robot.servo_models;
+        if !(models.servo_20kg.is_valid() && models.servo_35kg.is_valid()) {
+            return Err(PhysicsError::BadParameter("the robot's servo_model"));
+        }
         let model = robot.physical()?;
         let config = &robot.config;
         let dt = 1.0 / params.rate_hz;
@@ -390,7 +374,7 @@ impl Physics {
                 let j = joint(leg.joint_name(joint_kind))?;
                 let child = handles[1 + 3 * leg.index() + i];
                 let servo = config.servo(leg, joint_kind);
-                let sp = *params.servo(servo.kind);
+                let sp = *robot.servo_models.of(servo.kind);
                 let [lo, hi] = j.limits_rad.map(|v| v as f32);
                 let data = RevoluteJointBuilder::new(vec3(j.axis).normalize_or_zero())
                     .local_anchor1(vec3(j.origin_m))

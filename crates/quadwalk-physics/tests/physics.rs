@@ -3,7 +3,8 @@
 
 use quadwalk_core::{Joint, LegId};
 use quadwalk_model::Robot;
-use quadwalk_physics::{MeasuredState, Physics, PhysicsParams, ServoParams, stand_pulses};
+use quadwalk_model::ServoModel;
+use quadwalk_physics::{MeasuredState, Physics, PhysicsParams, stand_pulses};
 
 fn standing() -> Physics {
     Physics::new(&Robot::default_robot(), PhysicsParams::default()).unwrap()
@@ -54,19 +55,11 @@ fn standing_carries_the_weight_upright() {
     assert!((h - 0.17).abs() < 0.01, "height {h}");
 }
 
-/// No contact creep: held at the stand pulses, the body stays within 5 mm (the goal
-/// over 60 s; 5 s here, the 60 s below). At rapier's default of one internal PGS iteration it
-/// crept 12 mm in 5 s; see `PhysicsParams::pgs_iterations`.
+/// No contact creep: held at the stand pulses for a minute (after a second to settle), the
+/// body moves less than 5 mm. At rapier's default of one internal PGS iteration it crept 12 mm
+/// in 5 s; see `PhysicsParams::pgs_iterations`.
 #[test]
-fn standing_drifts_less_than_5_mm() {
-    let (drift, _) = stand(5.0);
-    assert!(drift < 0.005, "drift {drift} m");
-}
-
-/// The goal's 60 s: `cargo test -p quadwalk-physics --release -- --ignored standing_60_s`
-#[test]
-#[ignore = "60 s of simulated standing (12 s in release): run it with --release -- --ignored"]
-fn standing_60_s() {
+fn standing_60_s_drifts_less_than_5_mm() {
     let (drift, _) = stand(60.0);
     assert!(drift < 0.005, "drift {drift} m");
 }
@@ -110,13 +103,13 @@ fn a_step_moves_no_faster_than_the_no_load_speed() {
     let ticks_per_deg = f32::from(servo.pulse_max - servo.pulse_min) / servo.range_deg;
     pulses[usize::from(servo.channel)] -= (30.0 * ticks_per_deg) as u16;
     p.set_pulses(&pulses);
-    let limit = ServoParams::SERVO_20KG.no_load_speed_rad_s;
+    let limit = ServoModel::SERVO_20KG.no_load_speed_rad_s;
     let mut fastest = 0.0f32;
     for _ in 0..500 {
         p.step();
         let j = p.state().joints[0][0];
         fastest = fastest.max(j.speed_rad_s.abs());
-        assert!(j.torque_nm.abs() <= ServoParams::SERVO_20KG.stall_torque_nm + 1e-4);
+        assert!(j.torque_nm.abs() <= ServoModel::SERVO_20KG.stall_torque_nm + 1e-4);
     }
     let j = p.state().joints[0][0];
     assert!(fastest <= limit * 1.01, "{fastest} rad/s > {limit}");
@@ -141,9 +134,9 @@ fn a_load_beyond_stall_is_not_held() {
         p.step();
         for leg in p.state().joints {
             for j in leg {
-                let stall = ServoParams::SERVO_35KG.stall_torque_nm;
+                let stall = ServoModel::SERVO_35KG.stall_torque_nm;
                 assert!(j.torque_nm.abs() <= stall + 1e-4);
-                saturated |= j.torque_nm.abs() >= ServoParams::SERVO_20KG.stall_torque_nm - 1e-3;
+                saturated |= j.torque_nm.abs() >= ServoModel::SERVO_20KG.stall_torque_nm - 1e-3;
             }
         }
     }
