@@ -84,3 +84,75 @@ fn python_mcap_reads_the_log() {
         "{stderr}"
     );
 }
+
+/// A log of a run on the physics: Python decodes its `/physics/state` and `/physics/verdict`
+/// from the schemas in the file too, and reads the verdict's summary as written.
+#[test]
+#[ignore = "needs a Python with mcap, mcap-protobuf-support and mcap-ros2-support in QUADWALK_PYTHON: `cargo xtask test` runs it"]
+fn python_mcap_reads_the_physics_channels() {
+    use quadwalk_log::proto::{FootContact, Imu, PhysicsState, Vector3f, Verdict};
+    let python = std::env::var_os("QUADWALK_PYTHON")
+        .map(std::path::PathBuf::from)
+        .expect("QUADWALK_PYTHON must name a Python with the mcap packages");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("physics.mcap");
+    let steps = run(1.0);
+    let options = RecorderOptions {
+        physics: true,
+        ..RecorderOptions::default()
+    };
+    let mut rec = quadwalk_log::Recorder::create_with_options(
+        &path,
+        &common::robot(),
+        &quadwalk_core::RobotConfig::SEED,
+        options,
+    )
+    .unwrap();
+    let v = |z| Some(Vector3f { x: 0.0, y: 0.0, z });
+    for step in &steps {
+        rec.record_tick(step.time_ns, &step.out).unwrap();
+        let state = PhysicsState {
+            tick: step.out.tick,
+            time: step.time_ns as f64 * 1e-9,
+            feet: vec![FootContact {
+                leg: "lf".into(),
+                contact: true,
+                normal_force: 3.4,
+                normal: v(1.0),
+                ..FootContact::default()
+            }],
+            imu: Some(Imu {
+                linear_acceleration: v(9.81),
+                angular_velocity: v(0.0),
+            }),
+            ..PhysicsState::default()
+        };
+        rec.record_physics(step.time_ns, &state).unwrap();
+    }
+    let summary = "upright for 1.0 s".to_owned();
+    let last = steps.last().unwrap().time_ns;
+    rec.record_verdict(
+        last,
+        &Verdict {
+            duration: 1.0,
+            summary,
+            ..Verdict::default()
+        },
+    )
+    .unwrap();
+    rec.finish().unwrap();
+    let out = check_log(&python, &path);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    let n = steps.len();
+    for line in [
+        format!("/physics/state\tquadwalk.PhysicsState\t{n}"),
+        "/physics/verdict\tquadwalk.Verdict\t1".to_string(),
+    ] {
+        assert!(
+            stdout.lines().any(|l| l == line),
+            "no `{line}` in:\n{stdout}"
+        );
+    }
+}

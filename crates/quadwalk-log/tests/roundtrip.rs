@@ -434,3 +434,56 @@ fn chunks_close_every_second_of_recorded_time() {
     spans.sort();
     assert_eq!(spans, [(1, 100), (101, 200), (201, 300), (301, 350)]);
 }
+
+/// The physics channels exist only when asked for; what is recorded on them reads back.
+#[test]
+fn physics_messages_need_the_physics_channels_and_read_back() {
+    use quadwalk_log::proto::{PhysicsState, Verdict};
+    let dir = tempfile::tempdir().unwrap();
+    let plain = dir.path().join("plain.mcap");
+    let mut rec = Recorder::create(&plain, &robot(), &RobotConfig::SEED).unwrap();
+    let state = PhysicsState {
+        tick: 1,
+        support_margin: 0.05,
+        ..PhysicsState::default()
+    };
+    assert!(matches!(
+        rec.record_physics(10, &state),
+        Err(LogError::NoPhysics { .. })
+    ));
+    rec.finish().unwrap();
+    assert!(
+        LogReader::open(&plain)
+            .unwrap()
+            .channel(quadwalk_log::channels::PHYSICS_STATE.topic)
+            .is_none()
+    );
+
+    let path = dir.path().join("physics.mcap");
+    let options = RecorderOptions {
+        physics: true,
+        ..RecorderOptions::default()
+    };
+    let mut rec =
+        Recorder::create_with_options(&path, &robot(), &RobotConfig::SEED, options).unwrap();
+    rec.record_physics(10, &state).unwrap();
+    let verdict = Verdict {
+        fallen: true,
+        fall_reason: "tipped".into(),
+        ..Verdict::default()
+    };
+    rec.record_verdict(20, &verdict).unwrap();
+    rec.finish().unwrap();
+    let log = LogReader::open(&path).unwrap();
+    let states: Vec<_> = log
+        .messages::<PhysicsState>(quadwalk_log::channels::PHYSICS_STATE)
+        .map(Result::unwrap)
+        .collect();
+    assert_eq!(states.len(), 1);
+    assert_eq!((states[0].time_ns, &states[0].message), (10, &state));
+    let verdicts: Vec<_> = log
+        .messages::<Verdict>(quadwalk_log::channels::PHYSICS_VERDICT)
+        .map(Result::unwrap)
+        .collect();
+    assert_eq!(verdicts[0].message, verdict);
+}
