@@ -293,8 +293,13 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         let script = script::load(script_path, &robot.config).map_err(failure)?;
         let rate_hz = script_rate(&script, args.rate)?;
         if let (Some(world), false) = (&script.world, args.physics) {
+            let what = if args.serial.is_some() {
+                "a robot walks on the real ground: drop it"
+            } else {
+                "add --physics"
+            };
             return Err(usage(format!(
-                "{}:{}: [world] describes the ground of a physics run: add --physics",
+                "{}:{}: [world] describes the ground of a physics run: {what}",
                 script.file, world.line
             )));
         }

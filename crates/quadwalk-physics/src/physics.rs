@@ -29,6 +29,16 @@ pub enum PhysicsError {
         /// The shape.
         shape: String,
     },
+    /// A link whose numbers no rigid body can have: a collision shape of a size that is not
+    /// finite and positive, an origin that is not finite, an inertia tensor that is not
+    /// finite or has a negative diagonal.
+    #[error("link `{link}`: {what}")]
+    BadLink {
+        /// The link.
+        link: String,
+        /// What is wrong.
+        what: &'static str,
+    },
     /// An inertial with a rotated frame (none in quadwalk; not modelled).
     #[error("link `{0}`: rotated inertial frames are not supported")]
     RotatedInertial(String),
@@ -268,8 +278,8 @@ impl Physics {
         Physics::with_pulses(robot, params, stand_pulses(robot)?)
     }
 
-    /// The robot with its joints where `pulses` put them, lowered until its lowest collision
-    /// shape touches the ground, at rest, the servos holding `pulses`.
+    /// The robot with its joints where `pulses` put them, lowered (or raised) until the foot
+    /// sphere nearest to the ground below it touches it, at rest, the servos holding `pulses`.
     pub fn with_pulses(
         robot: &Robot,
         params: PhysicsParams,
@@ -309,6 +319,9 @@ impl Physics {
         };
         let base_name = quadwalk_model::BASE_LINK;
         let mut poses: Vec<(String, Pose)> = vec![(base_name.to_owned(), Pose::IDENTITY)];
+        // How far the robot must go down (up) for its lowest foot sphere to touch the ground
+        // below it (the terrain's height under each sphere).
+        let terrain = params.terrain;
         let mut lowest = f32::INFINITY;
         let mut note_lowest = |pose: &Pose, collisions: &[Collision]| {
             for c in collisions {
@@ -318,7 +331,8 @@ impl Physics {
                     CollisionShape::Sphere { radius_m } => radius_m as f32,
                     _ => continue,
                 };
-                lowest = lowest.min(at.translation.z - reach);
+                let ground = terrain.height_at(at.translation.x, at.translation.y);
+                lowest = lowest.min(at.translation.z - reach - ground);
             }
         };
         let chain_pose = |parent: &Pose, j: &quadwalk_model::JointProps, q: f32| {
@@ -714,6 +728,17 @@ fn mass_properties(l: &quadwalk_model::LinkProps) -> Result<MassProperties, Phys
     if i.com_rpy_rad.iter().any(|v| *v != 0.0) {
         return Err(PhysicsError::RotatedInertial(l.name.clone()));
     }
+    let finite = i
+        .inertia_kg_m2
+        .iter()
+        .chain(&i.com_m)
+        .all(|v| v.is_finite());
+    if !finite || i.inertia_kg_m2[..3].iter().any(|v| *v < 0.0) {
+        return Err(PhysicsError::BadLink {
+            link: l.name.clone(),
+            what: "the inertial must be finite, its tensor's diagonal at least 0",
+        });
+    }
     let [ixx, iyy, izz, ixy, ixz, iyz] = i.inertia_kg_m2.map(|v| v as f32);
     let m = Mat3::from_cols(
         Vec3::new(ixx, ixy, ixz),
@@ -739,6 +764,20 @@ fn add_collider(
     groups: InteractionGroups,
     friction: f32,
 ) -> Result<ColliderHandle, PhysicsError> {
+    let sizes: &[f64] = match &c.shape {
+        CollisionShape::Box { size_m } => size_m,
+        CollisionShape::Sphere { radius_m } => std::slice::from_ref(radius_m),
+        CollisionShape::Cylinder { radius_m, length_m }
+        | CollisionShape::Capsule { radius_m, length_m } => &[*radius_m, *length_m],
+        CollisionShape::Mesh { .. } => &[],
+    };
+    let placed = c.xyz_m.iter().chain(&c.rpy_rad).all(|v| v.is_finite());
+    if !placed || sizes.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+        return Err(PhysicsError::BadLink {
+            link: link.to_owned(),
+            what: "a collision shape's size must be finite and positive, its origin finite",
+        });
+    }
     let builder = match &c.shape {
         CollisionShape::Box { size_m } => ColliderBuilder::cuboid(
             0.5 * size_m[0] as f32,

@@ -228,14 +228,21 @@ impl Terrain {
                         if h <= 0.0 {
                             continue;
                         }
-                        // A block from the ground's underside up to its cell's height.
+                        // A block from the ground's underside up to its cell's height; the
+                        // last row and column end at the patch's edge.
+                        let (u0, v0) = (i as f32 * cell_m, j as f32 * cell_m);
+                        let du = cell_m.min(patch.length_m - u0);
+                        let dv = cell_m.min(patch.width_m - v0);
+                        if du <= 1e-6 || dv <= 1e-6 {
+                            // A cell that rounding put past the edge.
+                            continue;
+                        }
                         let centre = Vec3::new(
-                            self.start_m + (i as f32 + 0.5) * cell_m,
-                            -0.5 * patch.width_m + (j as f32 + 0.5) * cell_m,
+                            self.start_m + u0 + 0.5 * du,
+                            -0.5 * patch.width_m + v0 + 0.5 * dv,
                             0.5 * (h - HALF_THICKNESS_M),
                         );
-                        let block =
-                            Vec3::new(0.5 * cell_m, 0.5 * cell_m, 0.5 * (h + HALF_THICKNESS_M));
+                        let block = Vec3::new(0.5 * du, 0.5 * dv, 0.5 * (h + HALF_THICKNESS_M));
                         add(block, centre, Rotation::IDENTITY);
                     }
                 }

@@ -49,7 +49,9 @@ impl Rig {
     /// One control period of `dt_s`: the board's `pulses` (its outputs on or off) after the
     /// core's tick `out`, which ran on them. The physics runs the steps that bring it to the
     /// period's end (drift-free). A tick count that goes back (the core restarted: a processor
-    /// reset) restarts the odometry: the verdict compares with the core's latest run.
+    /// reset, a re-home, a body reset) restarts the odometry and the true body's track with it:
+    /// the verdict's distances and headings are those of the core's latest run, its falls, tilt
+    /// and slip those of the whole.
     pub fn period(
         &mut self,
         out: &TickOutput,
@@ -59,6 +61,7 @@ impl Rig {
     ) {
         if out.tick < self.last_tick {
             self.odometry = Track::default();
+            self.judge.restart_track();
         }
         self.last_tick = out.tick;
         push_pose(&mut self.odometry, out);

@@ -24,11 +24,14 @@ impl Default for FallRule {
     }
 }
 
-/// Where a body went: its displacement in the ground plane and its heading change, unwrapped
-/// (two turns are 4π, not 0).
+/// Where a body went: its displacement in the ground plane, in the frame of its heading at the
+/// first pose (x: the way it faced then), and its heading change, unwrapped (two turns are 4π,
+/// not 0). Two tracks of one run that start at the same moment compare in their own frames: the
+/// core's odometry starts from its own identity wherever the body is.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Track {
     start: Option<[f32; 2]>,
+    start_yaw: f32,
     last: [f32; 2],
     last_yaw: f32,
     heading_rad: f32,
@@ -39,6 +42,7 @@ impl Track {
     pub fn push(&mut self, xy: [f32; 2], yaw_rad: f32) {
         if self.start.is_none() {
             self.start = Some(xy);
+            self.start_yaw = yaw_rad;
             self.last_yaw = yaw_rad;
         }
         let mut d = yaw_rad - self.last_yaw;
@@ -48,10 +52,12 @@ impl Track {
         self.last = xy;
     }
 
-    /// The displacement from the first pose, m.
+    /// The displacement from the first pose, in the first pose's heading frame, m.
     pub fn displacement_m(&self) -> [f32; 2] {
         let s = self.start.unwrap_or(self.last);
-        [self.last[0] - s[0], self.last[1] - s[1]]
+        let [dx, dy] = [self.last[0] - s[0], self.last[1] - s[1]];
+        let (sin, cos) = self.start_yaw.sin_cos();
+        [cos * dx + sin * dy, -sin * dx + cos * dy]
     }
 
     /// The straight-line distance from the first pose, m.
@@ -147,6 +153,12 @@ impl Judge {
         }
     }
 
+    /// The core restarted (a new tick count): where the body went is measured again from its
+    /// pose at the next step, as the core's new odometry is. Falls, tilt and slip keep counting.
+    pub fn restart_track(&mut self) {
+        self.track = Track::default();
+    }
+
     /// Fallen so far: when and why.
     pub fn fell(&self) -> Option<(f64, FallReason)> {
         self.fell
@@ -180,7 +192,8 @@ pub struct Verdict {
     pub duration_s: f64,
     /// When and why the robot fell; `None`: it stayed up.
     pub fell: Option<(f64, FallReason)>,
-    /// The true body's displacement in the ground plane, world frame, m.
+    /// The true body's displacement in the ground plane, in the frame of its heading at the
+    /// start (the world's at power-on, or the body's when the core restarted), m.
     pub displacement_m: [f32; 2],
     /// The true body's heading change, rad.
     pub heading_rad: f32,

@@ -90,7 +90,7 @@ fn two_runs_are_identical() {
 
 #[test]
 fn a_step_moves_no_faster_than_the_no_load_speed() {
-    // Without gravity, the femur of the left front leg (20 kg·cm) swings through the air.
+    // Without gravity, the coax of the left front leg (20 kg·cm) swings through the air.
     let robot = Robot::default_robot();
     let params = PhysicsParams {
         gravity_m_s2: 0.0,
@@ -274,4 +274,41 @@ fn a_push_moves_the_body_by_its_impulse() {
     for j in p.state().joint_points_m.iter().flatten() {
         assert!(j[2] > 0.0 && j[2] < 0.25, "{j:?}");
     }
+}
+
+/// The robot starts on the ground under its feet, whatever the terrain: a 5 cm step under its
+/// front feet raises it, it is not thrown out of the step.
+#[test]
+fn the_robot_starts_on_the_terrain_under_its_feet() {
+    use quadwalk_physics::{Feature, Terrain};
+    let params = PhysicsParams {
+        terrain: Terrain {
+            feature: Feature::Step { height_m: 0.05 },
+            direction_rad: 0.0,
+            start_m: 0.0,
+        },
+        ..PhysicsParams::default()
+    };
+    let mut p = Physics::new(&Robot::default_robot(), params).unwrap();
+    let lowest_foot = |p: &Physics| {
+        p.state()
+            .feet
+            .iter()
+            .map(|f| f.point_m[2] - p.ground_height(f.point_m[0], f.point_m[1]))
+            .fold(f32::MAX, f32::min)
+    };
+    assert!(lowest_foot(&p).abs() < 1e-3, "{}", lowest_foot(&p));
+    p.advance(0.05);
+    assert!(
+        p.state().linear_velocity_m_s[2].abs() < 0.5,
+        "{:?}",
+        p.state().linear_velocity_m_s
+    );
+    p.advance(1.0);
+    assert!(p.state().body_up()[2] > 0.95);
+    assert!(
+        lowest_foot(&p) > -3e-3,
+        "a foot inside the ground: {}",
+        lowest_foot(&p)
+    );
 }

@@ -140,6 +140,8 @@ pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), Failure> {
     let robot = VirtualRobot::spawn(options).map_err(|e| match e {
         Error::Link { .. } => Failure::Usage(format!("--link {e}")),
         Error::Tcp { .. } | Error::NotLoopback(_) => Failure::Usage(format!("--tcp: {e}")),
+        // The robot files cannot be simulated: what the user gave.
+        Error::Physics(_) => Failure::Usage(e.to_string()),
         e => Failure::Runtime(e.to_string()),
     })?;
     println!("virtual robot: {}", robot.endpoint());

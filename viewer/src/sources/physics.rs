@@ -129,7 +129,12 @@ pub fn state_message(tick: u64, s: &MeasuredState, fallen: bool) -> proto::Physi
             angular_velocity: v3(s.imu.gyro_rad_s),
         }),
         com: v3(s.com_m),
-        support_margin: s.support_margin_m,
+        // NaN (a gap in a plot) rather than f32::MIN when no foot is down.
+        support_margin: if s.support_margin_m == f32::MIN {
+            f32::NAN
+        } else {
+            s.support_margin_m
+        },
         outputs_enabled: s.outputs_enabled,
         tilt: up[2].clamp(-1.0, 1.0).acos(),
         fallen,
@@ -230,8 +235,12 @@ impl PhysicsSource {
         crate::sources::sim::tick_time_ns(self.sim.last().tick, self.sim.rate_hz())
     }
 
-    /// The verdict into the log and on stdout: at a reset and when the window closes.
+    /// The verdict into the log and on stdout: at a reset and when the window closes (not for
+    /// a run that has not ticked yet).
     fn report(&mut self) {
+        if self.sim.last().tick == 0 {
+            return;
+        }
         let verdict = self.verdict();
         println!("physics: {verdict}");
         let at = self.time_ns();
@@ -401,6 +410,12 @@ impl crate::sources::Source for PhysicsSource {
                     Ok(sim) => {
                         self.sim = sim;
                         self.pushes = 0;
+                        // The new run in a file of its own, from its first tick.
+                        if self.steered.log.is_on()
+                            && let Err(e) = self.steered.log.start()
+                        {
+                            eprintln!("quadwalk-viewer: reset: {e}");
+                        }
                         self.view = true_body(self.sim.state());
                         self.steered.controls.release_all();
                     }

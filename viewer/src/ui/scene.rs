@@ -212,9 +212,16 @@ pub fn build(view: &BodyView, trails: &Trails, options: &SceneOptions, out: &mut
     out.clear();
     grid(view, options, out);
 
+    // The commanded robot: drawn dim and thin as a ghost under a true one.
+    let (leg_px, g) = if options.ghost {
+        (2.0, GHOST_DIM)
+    } else {
+        (LEG_PX, 1.0)
+    };
     outline(
         &view.world_from_body,
         |leg| view.world(&view.legs[leg.index()].coax),
+        g,
         out,
     );
 
@@ -233,25 +240,20 @@ pub fn build(view: &BodyView, trails: &Trails, options: &SceneOptions, out: &mut
         .iter()
         .map(|p| arr(&(view.ground(p) + lift)))
         .collect();
-    out.polyline(&support, true, 2.5, color::SUPPORT);
+    out.polyline(&support, true, 2.5, dim(color::SUPPORT, g));
 
     // Legs and joints.
-    let (leg_px, leg_dim) = if options.ghost {
-        (2.0, GHOST_DIM)
-    } else {
-        (LEG_PX, 1.0)
-    };
     for leg in LegId::ALL {
         let i = leg.index();
         let p = &view.legs[i];
         let chain = [p.coax, p.femur, p.tibia, p.foot].map(|q| arr(&view.world(&q)));
-        out.polyline(&chain, false, leg_px, dim(leg_color(leg), leg_dim));
+        out.polyline(&chain, false, leg_px, dim(leg_color(leg), g));
         let foot = if view.stance[i] {
             color::FOOT_STANCE
         } else {
             color::FOOT_SWING
         };
-        out.point(chain[3], 10.0, foot);
+        out.point(chain[3], 10.0, dim(foot, g));
     }
     for leg in view.joints_in_world() {
         for (p, c) in leg {
@@ -260,16 +262,16 @@ pub fn build(view: &BodyView, trails: &Trails, options: &SceneOptions, out: &mut
             } else {
                 JOINT_PX
             };
-            out.point(arr(&p), size, c);
+            out.point(arr(&p), size, dim(c, g));
         }
     }
 
     // Centre of mass, its ground projection and the plumb line between them.
     let com = view.world(&view.com_m);
     let com_ground = Vector3::new(com.x, com.y, 0.001);
-    out.line(arr(&com), arr(&com_ground), 1.5, dim(color::COM, 0.7));
-    out.point(arr(&com), 12.0, color::COM);
-    out.point(arr(&com_ground), 8.0, dim(color::COM, 0.8));
+    out.line(arr(&com), arr(&com_ground), 1.5, dim(color::COM, 0.7 * g));
+    out.point(arr(&com), 12.0, dim(color::COM, g));
+    out.point(arr(&com_ground), 8.0, dim(color::COM, 0.8 * g));
 }
 
 /// The body's outline through the four coax points (`coax`: a leg's, in the world) and its
@@ -277,6 +279,7 @@ pub fn build(view: &BodyView, trails: &Trails, options: &SceneOptions, out: &mut
 fn outline(
     world_from_body: &Isometry3<f32>,
     coax: impl Fn(LegId) -> Vector3<f32>,
+    brightness: f32,
     out: &mut Batches,
 ) {
     let corners = [
@@ -286,7 +289,7 @@ fn outline(
         LegId::LeftRear,
     ]
     .map(|leg| arr(&coax(leg)));
-    out.polyline(&corners, true, 3.0, color::BODY);
+    out.polyline(&corners, true, 3.0, dim(color::BODY, brightness));
     let origin = world_from_body.translation.vector;
     for (axis, c) in [
         (Vector3::x(), color::AXIS_X),
@@ -296,7 +299,7 @@ fn outline(
         let tip = world_from_body
             .transform_point(&(axis * 0.08).into())
             .coords;
-        out.line(arr(&origin), arr(&tip), 3.0, c);
+        out.line(arr(&origin), arr(&tip), 3.0, dim(c, brightness));
     }
 }
 
@@ -324,7 +327,12 @@ pub struct TrueBody {
 /// outline and axes, the legs at full width, the feet, the contact forces as arrows and the
 /// centre of mass with its plumb line.
 pub fn true_body(body: &TrueBody, out: &mut Batches) {
-    outline(&body.world_from_body, |leg| body.legs[leg.index()][0], out);
+    outline(
+        &body.world_from_body,
+        |leg| body.legs[leg.index()][0],
+        1.0,
+        out,
+    );
     for leg in LegId::ALL {
         let chain = body.legs[leg.index()].map(|p| arr(&p));
         out.polyline(&chain, false, LEG_PX, leg_color(leg));
