@@ -273,11 +273,25 @@ pub fn true_body(s: &MeasuredState) -> crate::ui::scene::TrueBody {
         };
         (v(foot.point_m), force)
     });
+    // The feet on the ground, their hull in the plane, each corner at its foot's height.
+    let down: Vec<_> = s
+        .feet
+        .iter()
+        .filter(|f| f.on)
+        .map(|f| v(f.point_m))
+        .collect();
+    let flat: Vec<_> = down.iter().map(|p| p.xy()).collect();
+    let support = quadwalk_core::SupportPolygon::hull(&flat)
+        .points()
+        .iter()
+        .filter_map(|c| down.iter().find(|p| p.xy() == *c).copied())
+        .collect();
     crate::ui::scene::TrueBody {
         world_from_body,
         legs,
         contacts,
         com: v(s.com_m),
+        support,
     }
 }
 
@@ -433,5 +447,38 @@ impl crate::sources::Source for PhysicsSource {
 
     fn physical(&self) -> Option<&crate::ui::scene::TrueBody> {
         Some(&self.view)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_true_body_stands_on_its_feet_in_contact() {
+        let robot = Robot::default_robot();
+        let mut sim = PhysicsSim::new(&robot, PhysicsParams::default(), 100).unwrap();
+        for _ in 0..50 {
+            sim.step(&Command::STAND);
+        }
+        let mut s = *sim.state();
+        let body = true_body(&s);
+        assert_eq!(body.support.len(), 4);
+        for (leg, (point, force)) in body.contacts.iter().enumerate() {
+            assert_eq!(*point, body.legs[leg][3]);
+            // The ground pushes up, about a quarter of the weight each.
+            assert!(force.z > 1.0 && force.z < 8.0, "{force:?}");
+        }
+        s.feet[0].on = false;
+        let body = true_body(&s);
+        assert_eq!(body.support.len(), 3);
+        assert_eq!(body.contacts[0].1, nalgebra::Vector3::zeros());
+        // No foot down: no polygon, and the log's margin is NaN, not f32::MIN.
+        for f in &mut s.feet {
+            f.on = false;
+        }
+        s.support_margin_m = f32::MIN;
+        assert!(true_body(&s).support.is_empty());
+        assert!(state_message(1, &s, false).support_margin.is_nan());
     }
 }

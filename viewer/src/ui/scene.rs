@@ -321,11 +321,14 @@ pub struct TrueBody {
     pub contacts: [(Vector3<f32>, Vector3<f32>); 4],
     /// The centre of mass, world frame.
     pub com: Vector3<f32>,
+    /// The true support polygon: the convex hull of the feet on the ground, counter-clockwise,
+    /// at their contact points, world frame (fewer than three corners with fewer feet down).
+    pub support: Vec<Vector3<f32>>,
 }
 
 /// Draws the true robot into `out` (after [`build`] with [`SceneOptions::ghost`]): the body's
-/// outline and axes, the legs at full width, the feet, the contact forces as arrows and the
-/// centre of mass with its plumb line.
+/// outline and axes, the legs at full width, the feet, the contact forces as arrows, the true
+/// support polygon and the centre of mass with its plumb line.
 pub fn true_body(body: &TrueBody, out: &mut Batches) {
     outline(
         &body.world_from_body,
@@ -359,6 +362,9 @@ pub fn true_body(body: &TrueBody, out: &mut Batches) {
             );
         }
     }
+    let lift = Vector3::new(0.0, 0.0, 0.001);
+    let support: Vec<[f32; 3]> = body.support.iter().map(|p| arr(&(p + lift))).collect();
+    out.polyline(&support, true, 2.5, color::SUPPORT);
     let ground = Vector3::new(body.com.x, body.com.y, 0.001);
     out.line(arr(&body.com), arr(&ground), 1.5, dim(color::COM, 0.7));
     out.point(arr(&body.com), 12.0, color::COM);
