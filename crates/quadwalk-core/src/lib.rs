@@ -26,6 +26,8 @@
 //!   timed moves with the seed's trapezoidal ramp ([`TimedMove`]).
 //! - **body** — [`Body`]: the state machine, the gait clock, posture, COM compensation and
 //!   odometry, one [`Body::tick`] at a time.
+//! - **attitude** — [`Attitude`]: the body's roll and pitch from an IMU (a Mahony filter), for
+//!   the balance work; not yet an input of the tick.
 //!
 //! ## Units and frames
 //! SI everywhere: metres, radians, seconds (servo degrees exist only in [`servo`]). Frames follow
@@ -37,6 +39,7 @@
 // One audited `unsafe` block: the FPU's square root instruction (`fpu`).
 #![deny(unsafe_code)]
 
+pub mod attitude;
 pub mod body;
 pub mod config;
 mod fpu;
@@ -46,6 +49,7 @@ pub mod servo;
 pub mod stability;
 pub mod steering;
 
+pub use attitude::{Attitude, AttitudeGains};
 pub use body::{
     Body, BodyState, Command, CommandError, FootState, MAX_DT_S, Mode, SHIFT_TIME_S, TickOutput,
 };

@@ -6,6 +6,7 @@
 //! The core's own idea of where the body is (its `world_from_body`, dead reckoning from the
 //! steering) is the odometry the verdict compares the true body with.
 
+use crate::imu::ImuReading;
 use crate::physics::{CHANNELS, MeasuredState, Physics, PhysicsError, PhysicsParams};
 use crate::verdict::{ContactStats, FallRule, Judge, Track, Verdict, yaw_pitch_roll};
 use quadwalk_core::{Body, Command, Gait, Steering, TickOutput};
@@ -29,6 +30,8 @@ pub struct Rig {
     odometry: Track,
     gait: GaitCount,
     last_tick: u64,
+    /// The mean IMU reading of the last period.
+    imu_mean: ImuReading,
 }
 
 impl Rig {
@@ -36,6 +39,7 @@ impl Rig {
     pub fn new(physics: Physics, rule: FallRule) -> Rig {
         let mut judge = Judge::new(rule);
         let s = physics.state();
+        let imu = s.imu;
         judge.observe(s, physics.ground_height(s.position_m[0], s.position_m[1]));
         Rig {
             physics,
@@ -43,6 +47,7 @@ impl Rig {
             odometry: Track::default(),
             gait: GaitCount::default(),
             last_tick: 0,
+            imu_mean: imu,
         }
     }
 
@@ -69,9 +74,18 @@ impl Rig {
         self.physics.set_outputs_enabled(outputs_enabled);
         let end = self.physics.state().time_s + dt_s;
         let target = (end / f64::from(self.physics.dt())).round() as u64;
+        let mut sum = ImuReading::default();
+        let mut n = 0u32;
         while self.physics.state().steps < target {
             self.physics.step();
             let s = self.physics.state();
+            for (a, b) in sum.accel_m_s2.iter_mut().zip(s.imu.accel_m_s2) {
+                *a += b;
+            }
+            for (a, b) in sum.gyro_rad_s.iter_mut().zip(s.imu.gyro_rad_s) {
+                *a += b;
+            }
+            n += 1;
             self.judge.observe(
                 s,
                 self.physics.ground_height(s.position_m[0], s.position_m[1]),
@@ -80,11 +94,25 @@ impl Rig {
                 self.gait.observe(out, s);
             }
         }
+        if n > 0 {
+            let k = 1.0 / n as f32;
+            self.imu_mean = ImuReading {
+                accel_m_s2: sum.accel_m_s2.map(|v| v * k),
+                gyro_rad_s: sum.gyro_rad_s.map(|v| v * k),
+            };
+        }
     }
 
     /// The state measured at the latest physics step.
     pub fn state(&self) -> &MeasuredState {
         self.physics.state()
+    }
+
+    /// The mean of the IMU's samples over the last control period: what an IMU whose
+    /// low-pass filter averages over a control period gives the robot once a tick (a single
+    /// sample, always at the same phase of the servos' 100 Hz kicks, is biased).
+    pub fn imu_period_mean(&self) -> ImuReading {
+        self.imu_mean
     }
 
     /// The physics.

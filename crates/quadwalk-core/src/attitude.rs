@@ -1,0 +1,230 @@
+//! The body's attitude from an IMU: a Mahony complementary filter on the gyroscope's rates and
+//! the accelerometer's gravity direction.
+//!
+//! Each update integrates the body rates (the gyroscope) into a unit quaternion and pulls the
+//! estimate toward the accelerometer's "down" by a proportional and an integral term (the
+//! integral learns a constant gyroscope bias). Where the specific force is far from gravity's
+//! magnitude (a footfall's kick, a push) the accelerometer says little about "down", and its
+//! correction is left out for that update. Yaw has no reference here (no magnetometer): it is
+//! the gyroscope's alone and drifts.
+//!
+//! Frames REP-103: the IMU's axes are the body's (x forward, y left, z up); at rest and level
+//! the accelerometer reads `[0, 0, +g]`. Not yet handed to [`crate::Body::tick`]: the filter
+//! and its tests come first.
+
+use crate::fpu::sqrtf;
+
+/// The filter's gains and the accelerometer's gate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AttitudeGains {
+    /// Proportional gain on the accelerometer's error, rad/s per unit of error (the sine of
+    /// the angle between measured and estimated down). Default 0.3: a time constant of about
+    /// 3 s.
+    pub kp: f32,
+    /// Integral gain, rad/s² per unit of error (learns the gyroscope's bias). Default 0.05.
+    pub ki: f32,
+    /// The accelerometer corrects only while its reading's magnitude is within this fraction
+    /// of `gravity_m_s2` (default 0.05: 9.3 … 10.3 m/s² on Earth).
+    pub accel_gate: f32,
+    /// Gravity's magnitude, m/s² (default 9.80665).
+    pub gravity_m_s2: f32,
+}
+
+impl AttitudeGains {
+    /// The defaults above.
+    /// Chosen on the physics' walking robot with the simulated MPU-6050's noise, fed once a
+    /// tick with its mean over the tick (`quadwalk-physics/tests/attitude.rs`): of kp 0.1 … 2
+    /// and gates 0.05 … 0.3, kp 0.3 with a 5 % gate gave the smallest errors (0.5° roll, 0.2°
+    /// pitch RMS); kp 1 with a 15 % gate, 1.0° and 1.6°.
+    pub const DEFAULT: AttitudeGains = AttitudeGains {
+        kp: 0.3,
+        ki: 0.05,
+        accel_gate: 0.05,
+        gravity_m_s2: 9.806_65,
+    };
+}
+
+impl Default for AttitudeGains {
+    fn default() -> Self {
+        AttitudeGains::DEFAULT
+    }
+}
+
+/// The estimate: the body's orientation in a level frame whose yaw is where the filter
+/// started.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Attitude {
+    gains: AttitudeGains,
+    /// `[w, x, y, z]`, unit.
+    q: [f32; 4],
+    /// The integral term, rad/s, body axes.
+    integral: [f32; 3],
+}
+
+fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn finite3(v: [f32; 3]) -> bool {
+    v[0].is_finite() && v[1].is_finite() && v[2].is_finite()
+}
+
+impl Attitude {
+    /// Level, yaw 0.
+    pub const fn new(gains: AttitudeGains) -> Attitude {
+        Attitude {
+            gains,
+            q: [1.0, 0.0, 0.0, 0.0],
+            integral: [0.0; 3],
+        }
+    }
+
+    /// Starts from the accelerometer's `accel_m_s2` alone (roll and pitch from gravity's
+    /// direction, yaw 0), as at power-on while the robot stands still. A reading that is not
+    /// finite or is zero leaves the estimate as it was.
+    pub fn align(&mut self, accel_m_s2: [f32; 3]) {
+        let [ax, ay, az] = accel_m_s2;
+        let n = sqrtf(ax * ax + ay * ay + az * az);
+        if !(n.is_finite() && n > 0.0) {
+            return;
+        }
+        let roll = libm::atan2f(ay, az);
+        let pitch = libm::atan2f(-ax, sqrtf(ay * ay + az * az));
+        let (sr, cr) = (libm::sinf(0.5 * roll), libm::cosf(0.5 * roll));
+        let (sp, cp) = (libm::sinf(0.5 * pitch), libm::cosf(0.5 * pitch));
+        self.q = [cr * cp, sr * cp, cr * sp, -sr * sp];
+        self.integral = [0.0; 3];
+    }
+
+    /// One update over `dt_s` with the gyroscope's `gyro_rad_s` and the accelerometer's
+    /// `accel_m_s2` (body axes). A non-finite input or time step leaves the estimate as it was;
+    /// an accelerometer outside the gate (or zero) leaves only the gyroscope's integration.
+    pub fn update(&mut self, gyro_rad_s: [f32; 3], accel_m_s2: [f32; 3], dt_s: f32) {
+        if !(finite3(gyro_rad_s) && dt_s.is_finite() && dt_s > 0.0) {
+            return;
+        }
+        let [w, x, y, z] = self.q;
+        let mut rate = gyro_rad_s;
+        let [ax, ay, az] = accel_m_s2;
+        let n = sqrtf(ax * ax + ay * ay + az * az);
+        let g = self.gains.gravity_m_s2;
+        let gated =
+            finite3(accel_m_s2) && n > 0.0 && libm::fabsf(n - g) <= self.gains.accel_gate * g;
+        if gated {
+            let measured = [ax / n, ay / n, az / n];
+            // Up (the world's z) in the body's axes, from the estimate.
+            let estimated = [
+                2.0 * (x * z - w * y),
+                2.0 * (w * x + y * z),
+                w * w - x * x - y * y + z * z,
+            ];
+            let e = cross(measured, estimated);
+            for ((r, i), e) in rate.iter_mut().zip(self.integral.iter_mut()).zip(e) {
+                *i += self.gains.ki * e * dt_s;
+                *r += self.gains.kp * e + *i;
+            }
+        }
+        let [gx, gy, gz] = rate.map(|r| 0.5 * r * dt_s);
+        let next = [
+            w - x * gx - y * gy - z * gz,
+            x + w * gx + y * gz - z * gy,
+            y + w * gy - x * gz + z * gx,
+            z + w * gz + x * gy - y * gx,
+        ];
+        let norm = sqrtf(next.iter().map(|c| c * c).sum());
+        if norm.is_finite() && norm > 0.0 {
+            self.q = next.map(|c| c / norm);
+        }
+    }
+
+    /// The orientation, `[w, x, y, z]`.
+    pub fn quaternion(&self) -> [f32; 4] {
+        self.q
+    }
+
+    /// Roll (about x) and pitch (about y), rad, ZYX convention.
+    pub fn roll_pitch(&self) -> (f32, f32) {
+        let [w, x, y, z] = self.q;
+        let roll = libm::atan2f(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y));
+        let s = 2.0 * (w * y - z * x);
+        let pitch = libm::asinf(crate::fpu::clamp(s, -1.0, 1.0));
+        (roll, pitch)
+    }
+
+    /// The integral term: the gyroscope bias learnt so far, negated, rad/s.
+    pub fn bias_correction(&self) -> [f32; 3] {
+        self.integral
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const G: f32 = 9.806_65;
+
+    /// Gravity as a body tilted by `roll` then `pitch` (ZYX) feels it.
+    fn gravity(roll: f32, pitch: f32) -> [f32; 3] {
+        [
+            -G * libm::sinf(pitch),
+            G * libm::sinf(roll) * libm::cosf(pitch),
+            G * libm::cosf(roll) * libm::cosf(pitch),
+        ]
+    }
+
+    #[test]
+    fn aligning_reads_roll_and_pitch_from_gravity() {
+        let mut a = Attitude::new(AttitudeGains::DEFAULT);
+        a.align(gravity(0.2, -0.1));
+        let (roll, pitch) = a.roll_pitch();
+        assert!(
+            (roll - 0.2).abs() < 1e-5 && (pitch + 0.1).abs() < 1e-5,
+            "{roll} {pitch}"
+        );
+        a.align([f32::NAN, 0.0, 1.0]);
+        assert!((a.roll_pitch().0 - 0.2).abs() < 1e-5);
+    }
+
+    #[test]
+    fn a_wrong_start_converges_to_the_accelerometers_tilt_and_learns_the_gyro_bias() {
+        let mut a = Attitude::new(AttitudeGains::DEFAULT);
+        let bias = [0.01, -0.02, 0.0];
+        for _ in 0..60_000 {
+            // 60 s at 1 kHz, still, tilted, the gyroscope biased.
+            a.update(bias, gravity(0.15, 0.05), 0.001);
+        }
+        let (roll, pitch) = a.roll_pitch();
+        assert!(
+            (roll - 0.15).abs() < 2e-3 && (pitch - 0.05).abs() < 2e-3,
+            "{roll} {pitch}"
+        );
+        let c = a.bias_correction();
+        assert!(
+            (c[0] + 0.01).abs() < 2e-3 && (c[1] - 0.02).abs() < 2e-3,
+            "{c:?}"
+        );
+    }
+
+    #[test]
+    fn the_gyro_alone_integrates_a_rotation_and_kicks_are_gated_out() {
+        let mut a = Attitude::new(AttitudeGains::DEFAULT);
+        // 1 rad/s about x for 0.3 s, the accelerometer reading a kick of 3 g the whole time.
+        for _ in 0..300 {
+            a.update([1.0, 0.0, 0.0], [0.0, 0.0, 3.0 * G], 0.001);
+        }
+        let (roll, pitch) = a.roll_pitch();
+        assert!(
+            (roll - 0.3).abs() < 1e-3 && pitch.abs() < 1e-4,
+            "{roll} {pitch}"
+        );
+        // Non-finite input changes nothing.
+        let before = a;
+        a.update([f32::NAN, 0.0, 0.0], gravity(0.0, 0.0), 0.001);
+        a.update([0.0; 3], gravity(0.0, 0.0), -1.0);
+        assert_eq!(a, before);
+    }
+}
