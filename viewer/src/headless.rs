@@ -90,11 +90,9 @@ pub fn run_live(
     live: Option<logio::LiveLog>,
 ) -> Result<Summary, crate::Error> {
     let script = run.script;
-    // The kinematic clock checks the rate for both.
-    let sim = Sim::new(script.config, run.rate_hz)?;
     let (mut stepper, mut log) = match run.physics {
         None => (
-            Stepper::Kinematic(Box::new(sim)),
+            Stepper::Kinematic(Box::new(Sim::new(script.config, run.rate_hz)?)),
             logio::TickLog::create(run.mcap, run.robot, &script.config)?,
         ),
         Some(robot) => {

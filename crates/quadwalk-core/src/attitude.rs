@@ -148,10 +148,7 @@ impl Attitude {
 
     /// Roll (about x) and pitch (about y), rad, ZYX convention.
     pub fn roll_pitch(&self) -> (f32, f32) {
-        let [w, x, y, z] = self.q;
-        let roll = libm::atan2f(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y));
-        let s = 2.0 * (w * y - z * x);
-        let pitch = libm::asinf(crate::fpu::clamp(s, -1.0, 1.0));
+        let [roll, pitch, _] = roll_pitch_yaw(self.q);
         (roll, pitch)
     }
 
@@ -159,6 +156,16 @@ impl Attitude {
     pub fn bias_correction(&self) -> [f32; 3] {
         self.integral
     }
+}
+
+/// Roll (about x), pitch (about y) and yaw (about z) of a unit quaternion `[w, x, y, z]`, ZYX
+/// convention (yaw applied last), rad.
+pub fn roll_pitch_yaw([w, x, y, z]: [f32; 4]) -> [f32; 3] {
+    let roll = libm::atan2f(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y));
+    let s = 2.0 * (w * y - z * x);
+    let pitch = libm::asinf(crate::fpu::clamp(s, -1.0, 1.0));
+    let yaw = libm::atan2f(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z));
+    [roll, pitch, yaw]
 }
 
 #[cfg(test)]
@@ -174,6 +181,15 @@ mod tests {
             G * libm::sinf(roll) * libm::cosf(pitch),
             G * libm::cosf(roll) * libm::cosf(pitch),
         ]
+    }
+
+    #[test]
+    fn angles_of_simple_rotations() {
+        let (s, c) = (libm::sinf(0.25), libm::cosf(0.25));
+        let [r, p, y] = roll_pitch_yaw([c, s, 0.0, 0.0]);
+        assert!((r - 0.5).abs() < 1e-6 && p.abs() < 1e-6 && y.abs() < 1e-6);
+        let [r, p, y] = roll_pitch_yaw([c, 0.0, 0.0, s]);
+        assert!(r.abs() < 1e-6 && p.abs() < 1e-6 && (y - 0.5).abs() < 1e-6);
     }
 
     #[test]

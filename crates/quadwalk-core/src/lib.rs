@@ -49,7 +49,7 @@ pub mod servo;
 pub mod stability;
 pub mod steering;
 
-pub use attitude::{Attitude, AttitudeGains};
+pub use attitude::{Attitude, AttitudeGains, roll_pitch_yaw};
 pub use body::{
     Body, BodyState, Command, CommandError, FootState, MAX_DT_S, Mode, SHIFT_TIME_S, TickOutput,
 };

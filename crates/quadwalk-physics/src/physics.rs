@@ -206,6 +206,17 @@ impl MeasuredState {
             1.0 - 2.0 * (x * x + y * y),
         ]
     }
+
+    /// The body's tilt: the angle of its up axis from the vertical, rad.
+    pub fn tilt_rad(&self) -> f32 {
+        self.body_up()[2].clamp(-1.0, 1.0).acos()
+    }
+
+    /// The body's roll, pitch and yaw in the world, rad (ZYX, [`quadwalk_core::roll_pitch_yaw`]).
+    pub fn roll_pitch_yaw(&self) -> [f32; 3] {
+        let [x, y, z, w] = self.orientation_xyzw;
+        quadwalk_core::roll_pitch_yaw([w, x, y, z])
+    }
 }
 
 /// The pulses of the core's standing pose (`Body::new` + one `Command::STAND` tick), per
@@ -213,16 +224,10 @@ impl MeasuredState {
 pub fn stand_pulses(robot: &Robot) -> Result<[u16; CHANNELS], PhysicsError> {
     let mut body = Body::new(robot.config).map_err(|e| PhysicsError::Stand(format!("{e:?}")))?;
     let out = body.tick(0.01, &Command::STAND);
-    if let Some(e) = out.error {
-        return Err(PhysicsError::Stand(format!("{e:?}")));
+    match out.error {
+        Some(e) => Err(PhysicsError::Stand(format!("{e:?}"))),
+        None => Ok(crate::trial::pulses_of(&out)),
     }
-    let mut pulses = [0; CHANNELS];
-    for leg in out.joints {
-        for j in leg {
-            pulses[usize::from(j.channel) % CHANNELS] = j.pulse_ticks;
-        }
-    }
-    Ok(pulses)
 }
 
 /// One servo-driven joint.

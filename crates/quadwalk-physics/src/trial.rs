@@ -8,7 +8,7 @@
 
 use crate::imu::ImuReading;
 use crate::physics::{CHANNELS, MeasuredState, Physics, PhysicsError, PhysicsParams};
-use crate::verdict::{ContactStats, FallRule, Judge, Track, Verdict, yaw_pitch_roll};
+use crate::verdict::{ContactStats, FallRule, Judge, Track, Verdict};
 use quadwalk_core::{Body, Command, Gait, Steering, TickOutput};
 use quadwalk_model::Robot;
 
@@ -304,6 +304,6 @@ impl Trial {
 fn push_pose(track: &mut Track, out: &TickOutput) {
     let t = out.world_from_body.translation.vector;
     let q = out.world_from_body.rotation;
-    let [yaw, _, _] = yaw_pitch_roll([q.i, q.j, q.k, q.w]);
+    let [_, _, yaw] = quadwalk_core::roll_pitch_yaw([q.w, q.i, q.j, q.k]);
     track.push([t.x, t.y], yaw);
 }

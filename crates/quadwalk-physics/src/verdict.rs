@@ -72,14 +72,6 @@ impl Track {
     }
 }
 
-/// The yaw (about z), pitch and roll of a quaternion `[x, y, z, w]`, ZYX convention, rad.
-pub fn yaw_pitch_roll([x, y, z, w]: [f32; 4]) -> [f32; 3] {
-    let yaw = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
-    let pitch = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin();
-    let roll = (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y));
-    [yaw, pitch, roll]
-}
-
 /// Why the robot counts as fallen.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FallReason {
@@ -123,15 +115,14 @@ impl Judge {
 
     /// One physics step's state; `ground_m` is the ground's height below the body.
     pub fn observe(&mut self, s: &MeasuredState, ground_m: f32) {
-        let [yaw, pitch, roll] = yaw_pitch_roll(s.orientation_xyzw);
+        let [roll, pitch, yaw] = s.roll_pitch_yaw();
         let [x, y, z] = s.position_m;
         self.track.push([x, y], yaw);
         let height = z - ground_m;
         let start_height = *self.start_height_m.get_or_insert(height);
         self.start_s.get_or_insert(s.time_s);
         self.end_s = s.time_s;
-        let up = s.body_up();
-        let tilt = up[2].clamp(-1.0, 1.0).acos();
+        let tilt = s.tilt_rad();
         self.steps += 1;
         self.tilt_sum += f64::from(tilt);
         self.worst_tilt_rad = self.worst_tilt_rad.max(tilt);
@@ -332,14 +323,6 @@ mod tests {
         }
         assert!((t.heading_rad() - 20.0).abs() < 1e-3, "{}", t.heading_rad());
         assert!((t.distance_m() - 4.0).abs() < 1e-5);
-    }
-
-    #[test]
-    fn yaw_pitch_roll_of_simple_rotations() {
-        let half = 0.25f32;
-        let q = [half.sin(), 0.0, 0.0, half.cos()]; // roll 0.5
-        let [y, p, r] = yaw_pitch_roll(q);
-        assert!(y.abs() < 1e-6 && p.abs() < 1e-6 && (r - 0.5).abs() < 1e-6);
     }
 
     #[test]

@@ -5,7 +5,7 @@
 
 use quadwalk_core::{Attitude, AttitudeGains, Gait};
 use quadwalk_model::Robot;
-use quadwalk_physics::{PhysicsParams, Trial, walking, yaw_pitch_roll};
+use quadwalk_physics::{PhysicsParams, Trial, walking};
 
 /// Root-mean-square roll and pitch errors, rad, over `seconds` of `command` after 2 s.
 fn rms_error(params: PhysicsParams, forward: f32, seconds: f64) -> (f32, f32, f32) {
@@ -20,7 +20,7 @@ fn rms_error(params: PhysicsParams, forward: f32, seconds: f64) -> (f32, f32, f3
         let imu = trial.rig().imu_period_mean();
         att.update(imu.gyro_rad_s, imu.accel_m_s2, 0.01);
         if tick >= 200 {
-            let [_, pitch, roll] = yaw_pitch_roll(trial.state().orientation_xyzw);
+            let [roll, pitch, _] = trial.state().roll_pitch_yaw();
             let (r, p) = att.roll_pitch();
             let e = [r - roll, p - pitch];
             for (s, e) in sum.iter_mut().zip(e) {

@@ -167,7 +167,6 @@ const REPORT_EVERY: Duration = Duration::from_secs(5);
 
 /// One line of what the physics measured: time, body height and tilt, feet on the ground.
 fn measured(s: &quadwalk_physics::MeasuredState) -> String {
-    let up = s.body_up();
     let feet: String = s
         .feet
         .iter()
@@ -179,7 +178,7 @@ fn measured(s: &quadwalk_physics::MeasuredState) -> String {
         s.position_m[0],
         s.position_m[1],
         s.position_m[2],
-        up[2].clamp(-1.0, 1.0).acos().to_degrees(),
+        s.tilt_rad().to_degrees(),
         if s.outputs_enabled { "on" } else { "off" }
     )
 }

@@ -34,6 +34,7 @@ impl PhysicsSim {
         params: PhysicsParams,
         rate_hz: u32,
     ) -> Result<PhysicsSim, crate::Error> {
+        crate::sources::sim::check_rate(rate_hz)?;
         let trial = Trial::new(robot, params, rate_hz, FallRule::default())
             .map_err(|e| crate::Error::Physics(e.to_string()))?;
         Ok(PhysicsSim { trial, rate_hz })
@@ -86,7 +87,6 @@ fn v3([x, y, z]: [f32; 3]) -> Option<proto::Vector3f> {
 /// What the physics measured, as `/physics/state` (exact `f32`s).
 pub fn state_message(tick: u64, s: &MeasuredState, fallen: bool) -> proto::PhysicsState {
     let [x, y, z, w] = s.orientation_xyzw;
-    let up = s.body_up();
     let feet = LegId::ALL
         .iter()
         .zip(&s.feet)
@@ -136,7 +136,7 @@ pub fn state_message(tick: u64, s: &MeasuredState, fallen: bool) -> proto::Physi
             s.support_margin_m
         },
         outputs_enabled: s.outputs_enabled,
-        tilt: up[2].clamp(-1.0, 1.0).acos(),
+        tilt: s.tilt_rad(),
         fallen,
     }
 }
@@ -340,7 +340,7 @@ impl crate::sources::Source for PhysicsSource {
         let s = *self.sim.state();
         let out = *self.sim.last();
         let v = self.sim.verdict();
-        let tilt = s.body_up()[2].clamp(-1.0, 1.0).acos().to_degrees();
+        let tilt = s.tilt_rad().to_degrees();
         let speed = s.linear_velocity_m_s[0].hypot(s.linear_velocity_m_s[1]);
         let odometry = out.world_from_body.translation.vector;
         let drift = (s.position_m[0] - odometry.x).hypot(s.position_m[1] - odometry.y);
@@ -406,15 +406,9 @@ impl crate::sources::Source for PhysicsSource {
         use crate::ui::input::Key;
         match key {
             Key::P if pressed => {
-                let s = self.sim.state();
-                let [x, y, z, w] = s.orientation_xyzw;
-                // The body's y axis in the world.
-                let left = [
-                    2.0 * (x * y - w * z),
-                    1.0 - 2.0 * (x * x + z * z),
-                    2.0 * (y * z + w * x),
-                ];
-                self.sim.push(left.map(|c| c * PUSH_N_S));
+                // Along the body's y axis in the world (the true body as drawn).
+                let left = self.view.world_from_body.rotation * nalgebra::Vector3::y();
+                self.sim.push((left * PUSH_N_S).into());
                 self.pushes += 1;
                 None
             }

@@ -55,6 +55,16 @@ impl Clock {
     }
 }
 
+/// A control rate the core accepts, or the error naming the range.
+pub fn check_rate(rate_hz: u32) -> Result<(), crate::Error> {
+    let (min, max) = (crate::script::min_rate_hz(), crate::script::MAX_RATE_HZ);
+    if (min..=max).contains(&rate_hz) {
+        Ok(())
+    } else {
+        Err(crate::Error::Rate { rate_hz, min, max })
+    }
+}
+
 /// The body and its clock.
 #[derive(Clone, Debug)]
 pub struct Sim {
@@ -68,10 +78,7 @@ pub struct Sim {
 impl Sim {
     /// A standing body ticking at `rate_hz`.
     pub fn new(config: RobotConfig, rate_hz: u32) -> Result<Sim, crate::Error> {
-        let (min, max) = (crate::script::min_rate_hz(), crate::script::MAX_RATE_HZ);
-        if !(min..=max).contains(&rate_hz) {
-            return Err(crate::Error::Rate { rate_hz, min, max });
-        }
+        check_rate(rate_hz)?;
         let body = Body::new(config).map_err(crate::Error::Config)?;
         // The real body's tick count starts at 1 with the first real tick.
         let last = crate::sources::before_first_tick(&body);
