@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Proves the promise of docs/design.md §1 on an emulated Cortex-M7: the scripted 60 s scenario (crates/quadwalk-scenario)
-# must give the same stream hash on the host and on QEMU's mps2-an500 (Cortex-M7), bit for bit.
-# Then prints the instructions each Body::tick executed on the M7, and measures the robot
+# must give the same stream hash on the host and on QEMU's mps2-an500 (Cortex-M7), bit for bit,
+# open loop and in its IMU run (the scripted attitude handed to Body::tick_measured: levelling,
+# the IMU lost, a fall and the stand-up).
+# Then prints the instructions each Body::tick executed on the M7 (per run), and measures the robot
 # application's control step's stack depth by stack painting (harness/m7/src/bin/stack.rs; fails
 # above half the firmware's 16 KiB stack).
 #
@@ -100,7 +102,7 @@ locate_divergence() { # VARIANT
     if [ -n "$first" ]; then
         echo "$first" | sed 's/^</host:/; s/^>/m7:  /'
     else
-        echo "(the per-tick traces agree: the difference is in the summary's counters)"
+        echo "(the open-loop per-tick traces agree: the difference is in the IMU run or the summary's counters)"
     fi
 }
 
@@ -132,21 +134,30 @@ for variant in $cpus; do
     fi
     calib="$(sed -n 's/^# calibration_runs=//p' "$work/$variant.txt")"
     [ -n "$calib" ] || die "the M7 output names no calibration_runs"
+    imu_ticks="$(sed -n 's/^imu_ticks=//p' "$work/$variant.summary")"
+    [ -n "$imu_ticks" ] || die "the M7 output has no IMU run (imu_ticks)"
     lines="$(wc -l <"$counts")"
-    [ "$lines" -eq $((calib + ticks)) ] ||
-        die "instruction counts: $lines regions, expected $calib calibration + $ticks ticks"
+    [ "$lines" -eq $((calib + ticks + imu_ticks)) ] ||
+        die "instruction counts: $lines regions, expected $calib calibration + $ticks + $imu_ticks ticks"
     overhead="$(head -n "$calib" "$counts" | sort -u)"
     [ "$(echo "$overhead" | wc -l)" -eq 1 ] || die "calibration regions differ: $overhead"
-    tail -n "$ticks" "$counts" | awk -v o="$overhead" '{print NR - 1, $1 - o}' >"$work/$variant.per_tick"
-    sort -n -k2,2 "$work/$variant.per_tick" | awk -v cpu="$variant" -v o="$overhead" -v rate="$rate" '
-        { v[NR] = $2; t[NR] = $1; sum += $2 }
-        END {
-            n = NR; med = (n % 2) ? v[(n + 1) / 2] : (v[n / 2] + v[n / 2 + 1]) / 2
-            printf "      instructions per Body::tick (%s, %d ticks, marker overhead %d subtracted):\n", cpu, n, o
-            printf "      median %d  mean %.0f  max %d (tick %d, t=%.2f s)  min %d (tick %d)\n",
-                med, sum / n, v[n], t[n], t[n] / rate, v[1], t[1]
-            printf "      at 600 MHz and 1 instruction/cycle (rough): max %.0f us of the %.0f ms tick\n", v[n] / 600, 1000 / rate
-        }'
+    awk -v o="$overhead" -v a="$calib" -v b="$ticks" 'NR > a && NR <= a + b {print NR - a - 1, $1 - o}' \
+        "$counts" >"$work/$variant.per_tick"
+    awk -v o="$overhead" -v a=$((calib + ticks)) 'NR > a {print NR - a - 1, $1 - o}' \
+        "$counts" >"$work/$variant.imu.per_tick"
+    for run in open-loop imu; do
+        per_tick="$work/$variant.per_tick"
+        [ "$run" = imu ] && per_tick="$work/$variant.imu.per_tick"
+        sort -n -k2,2 "$per_tick" | awk -v cpu="$variant" -v o="$overhead" -v rate="$rate" -v run="$run" '
+            { v[NR] = $2; t[NR] = $1; sum += $2 }
+            END {
+                n = NR; med = (n % 2) ? v[(n + 1) / 2] : (v[n / 2] + v[n / 2 + 1]) / 2
+                printf "      instructions per Body::tick, %s run (%s, %d ticks, marker overhead %d subtracted):\n", run, cpu, n, o
+                printf "      median %d  mean %.0f  max %d (tick %d, t=%.2f s)  min %d (tick %d)\n",
+                    med, sum / n, v[n], t[n], t[n] / rate, v[1], t[1]
+                printf "      at 600 MHz and 1 instruction/cycle (rough): max %.0f us of the %.0f ms tick\n", v[n] / 600, 1000 / rate
+            }'
+    done
 done
 # The control task's stack: the `stack` binary of harness/m7 (built above with the firmware's
 # flags) paints the stack, runs the robot application's control step through every path and

@@ -5,6 +5,8 @@
 //! | --- | --- | --- |
 //! | 19 | LPI2C1 SCL | PCA9685 SCL |
 //! | 18 | LPI2C1 SDA | PCA9685 SDA |
+//! | 16 | LPI2C3 SCL | IMU (MPU-6050) SCL |
+//! | 17 | LPI2C3 SDA | IMU (MPU-6050) SDA |
 //! | 2 | GPIO4.04 output | PCA9685 OE (active low: high = all outputs off) |
 //! | 13 | GPIO2.03 output | on-board LED: heartbeat |
 //! | USB | USB1, CDC-ACM serial | host: `quadwalk-link` frames (requests in; answers, events, telemetry out) |
@@ -27,7 +29,7 @@ use usb_device::{
 };
 use usbd_serial::SerialPort;
 
-/// The PCA9685's I2C bus.
+/// An I2C bus (LPI2C1 for the PCA9685, LPI2C3 for the IMU).
 pub type I2c = board::Lpi2c;
 
 /// USB vendor and product ID (those of teensy4-bsp's USB examples).
@@ -111,8 +113,10 @@ impl ControlTimer {
 
 /// Everything the application drives.
 pub struct Board {
-    /// LPI2C1 on pins 19 (SCL) / 18 (SDA), at [`config::I2C_SPEED`].
+    /// LPI2C1 on pins 19 (SCL) / 18 (SDA), at [`config::I2C_SPEED`]: the PCA9685.
     pub i2c: I2c,
+    /// LPI2C3 on pins 16 (SCL) / 17 (SDA), at [`config::IMU_I2C_SPEED`]: the IMU.
+    pub imu_i2c: I2c,
     /// The PCA9685's OE line on pin 2, driven high (outputs off) already.
     pub oe: Output,
     /// The LED on pin 13, on.
@@ -126,7 +130,7 @@ pub struct Board {
 /// A second handle on the OE pin for the panic handler (GPIO writes are atomic set/clear).
 static PANIC_OE: Mutex<Cell<Option<Output>>> = Mutex::new(Cell::new(None));
 
-/// Sets up clocks, pins, the I2C bus, the timers and USB.
+/// Sets up clocks, pins, the I2C buses, the timers and USB.
 pub fn init(device: teensy4_bsp::Peripherals, usb_storage: &'static mut UsbStorage) -> Board {
     #[cfg(not(feature = "teensy41"))]
     let resources = board::t40(device);
@@ -138,6 +142,7 @@ pub fn init(device: teensy4_bsp::Peripherals, usb_storage: &'static mut UsbStora
         mut gpio2,
         mut gpio4,
         lpi2c1,
+        lpi2c3,
         usb,
         ..
     } = resources;
@@ -155,6 +160,7 @@ pub fn init(device: teensy4_bsp::Peripherals, usb_storage: &'static mut UsbStora
     led.set();
 
     let i2c: I2c = board::lpi2c(lpi2c1, pins.p19, pins.p18, config::I2C_SPEED);
+    let imu_i2c: I2c = board::lpi2c(lpi2c3, pins.p16, pins.p17, config::IMU_I2C_SPEED);
 
     let UsbStorage {
         endpoints,
@@ -181,6 +187,7 @@ pub fn init(device: teensy4_bsp::Peripherals, usb_storage: &'static mut UsbStora
 
     Board {
         i2c,
+        imu_i2c,
         oe,
         led,
         timer,

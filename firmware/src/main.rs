@@ -1,11 +1,14 @@
 //! quadwalk firmware for the Teensy 4.0 / 4.1: `quadwalk-robot` on real hardware.
 //!
 //! - **Pins**: 19 SCL / 18 SDA → PCA9685 (address 0x40) on LPI2C1 at 1 MHz (400 kHz with the
-//!   `i2c-400khz` feature); 2 → PCA9685 OE (high = servo outputs off); 13 → LED heartbeat.
+//!   `i2c-400khz` feature); 16 SCL / 17 SDA → IMU (MPU-6050, address 0x68) on its own LPI2C3 at
+//!   400 kHz; 2 → PCA9685 OE (high = servo outputs off); 13 → LED heartbeat.
 //! - **Rates**: the control step runs on PIT channel 2 at `config::SETTINGS.control_rate_hz`
-//!   (100 Hz): feed the received bytes to the robot, one `Body::tick`, one I2C burst of the 12
-//!   pulses. USB full-speed CDC-ACM serial carries `quadwalk-link` frames: requests in;
-//!   answers, events and telemetry (every control step) out.
+//!   (100 Hz): feed the received bytes to the robot, one IMU sample (or why there is none)
+//!   handed to it, one `Body::tick`, one I2C burst of the 12 pulses. The IMU is set up in
+//!   `init` and, while absent, tried again once a second (`Mpu6050::poll`). USB full-speed
+//!   CDC-ACM serial carries `quadwalk-link` frames: requests in; answers, events and telemetry
+//!   (every control step) out.
 //! - **Watchdog**: the RTWDOG resets the chip when a control step stalls for 50 ms
 //!   ([`watchdog`]); every I2C transfer is bounded ([`i2c`]); the reset reason goes to the
 //!   host (`Event::Boot`, telemetry), and after a watchdog reset the robot waits disarmed.
@@ -29,15 +32,17 @@ mod watchdog;
 mod app {
     use crate::board::{self, ControlTimer, Usb, UsbStorage};
     use crate::config;
-    use crate::i2c::BoundedI2c;
+    use crate::i2c::{BoundedI2c, Port};
     use crate::serial::{FrameWriter, RxQueue, TxQueue};
     use crate::watchdog::{self, Watchdog};
-    use quadwalk_robot::{Pca9685Bus, Phase, Robot};
+    use quadwalk_robot::{Mpu6050, Pca9685Bus, Phase, Robot};
     use teensy4_bsp::{self as bsp, hal::gpio::Output};
     use usb_device::device::UsbDeviceState;
 
     /// The robot on the PCA9685 bus.
     type AppRobot = Robot<Pca9685Bus<BoundedI2c, Output>>;
+    /// The IMU on its own bus.
+    type AppImu = Mpu6050<BoundedI2c>;
 
     #[shared]
     struct Shared {
@@ -50,6 +55,7 @@ mod app {
     #[local]
     struct Local {
         robot: AppRobot,
+        imu: AppImu,
         timer: ControlTimer,
         watchdog: Watchdog,
         led: bsp::board::Led,
@@ -61,7 +67,15 @@ mod app {
         // Why the chip reset, before anything can reset it again.
         let reset = watchdog::take_reset_reason();
         let board = board::init(cx.device, cx.local.usb_storage);
-        let bus = Pca9685Bus::new(BoundedI2c::new(board.i2c), board.oe);
+        let bus = Pca9685Bus::new(BoundedI2c::new(board.i2c, Port::Lpi2c1), board.oe);
+        let mut imu = Mpu6050::new(
+            BoundedI2c::new(board.imu_i2c, Port::Lpi2c3),
+            config::IMU_ADDRESS,
+        )
+        .with_mounting(config::IMU_MOUNTING);
+        // Absent or failing, the driver keeps the error: each control step's poll reports it
+        // to the robot (open loop) and tries again once a second.
+        let _ = imu.init();
         let robot = match Robot::new(bus, config::ROBOT, config::SETTINGS) {
             // After a watchdog reset it waits, disarmed, for the host's Arm.
             Ok(robot) => robot.with_reset_reason(reset),
@@ -76,6 +90,7 @@ mod app {
             },
             Local {
                 robot,
+                imu,
                 timer: board.timer,
                 // Last: the first control step (10 ms from now) feeds it.
                 watchdog: Watchdog::start(),
@@ -92,11 +107,18 @@ mod app {
         }
     }
 
-    /// The fixed-rate control step: commands received so far, one robot step, heartbeat.
-    #[task(binds = PIT, priority = 2, local = [robot, timer, watchdog, led], shared = [rx, tx])]
+    /// The fixed-rate control step: commands received so far, the IMU's sample, one robot step,
+    /// heartbeat.
+    #[task(
+        binds = PIT,
+        priority = 2,
+        local = [robot, imu, timer, watchdog, led],
+        shared = [rx, tx]
+    )]
     fn control(mut cx: control::Context) {
         let control::LocalResources {
             robot,
+            imu,
             timer,
             watchdog,
             led,
@@ -114,6 +136,9 @@ mod app {
             robot.receive(now, first, &mut out);
             robot.receive(now, second, &mut out);
             rx.clear();
+            // One sample (or why there is none: not found, a bus error, implausible) for this
+            // step; while the IMU is absent the driver tries to set it up once a second.
+            robot.measure(imu.poll(now));
             robot.step(now, &mut out);
         });
         // The step completed: a stalled one never gets here, and the RTWDOG resets the chip.

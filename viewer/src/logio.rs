@@ -442,6 +442,7 @@ fn body_state(name: &str) -> BodyState {
         "starting" => BodyState::Starting,
         "walking" => BodyState::Walking,
         "stopping" => BodyState::Stopping,
+        "fallen" => BodyState::Fallen,
         _ => BodyState::Standing,
     }
 }
@@ -538,6 +539,8 @@ pub fn tick_from_record(
         world_from_footprint: Isometry3::identity(),
         ground_speed_mps: bs.ground_speed,
         yaw_rate_rps: 0.0,
+        measurement: None,
+        levelling_rad: Vector2::zeros(),
         error: None,
     })
 }

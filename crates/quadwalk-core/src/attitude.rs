@@ -9,9 +9,10 @@
 //! the gyroscope's alone and drifts.
 //!
 //! Frames REP-103: the IMU's axes are the body's (x forward, y left, z up); at rest and level
-//! the accelerometer reads `[0, 0, +g]`. Not yet handed to [`crate::Body::tick`]: the filter
-//! and its tests come first.
+//! the accelerometer reads `[0, 0, +g]`. The robot application runs it at the control rate and
+//! hands [`Attitude::measurement`] to [`crate::Body::tick_measured`].
 
+use crate::balance::Measurement;
 use crate::fpu::sqrtf;
 
 /// The filter's gains and the accelerometer's gate.
@@ -155,6 +156,19 @@ impl Attitude {
     /// The integral term: the gyroscope bias learnt so far, negated, rad/s.
     pub fn bias_correction(&self) -> [f32; 3] {
         self.integral
+    }
+
+    /// The estimate as the body takes it: roll and pitch, and as their rates the gyroscope's
+    /// `gyro_rad_s` about x and y with the learnt bias taken off.
+    pub fn measurement(&self, gyro_rad_s: [f32; 3]) -> Measurement {
+        let (roll_rad, pitch_rad) = self.roll_pitch();
+        let [bx, by, _] = self.integral;
+        Measurement {
+            roll_rad,
+            pitch_rad,
+            roll_rate_rps: gyro_rad_s[0] + bx,
+            pitch_rate_rps: gyro_rad_s[1] + by,
+        }
     }
 }
 

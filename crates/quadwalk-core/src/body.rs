@@ -27,6 +27,7 @@
 //! (`Home`, `Moving`) or `posture` + `place_feet` (IK, servo calibration), then `balance`
 //! (support polygon, COM, margin).
 
+use crate::balance::{Levelling, Measured, Measurement};
 use crate::config::RobotConfig;
 use crate::gait::{Gait, StepMotion, frac, swing_point};
 use crate::leg::{self, Joint, JointAngles, LegId, LegPoints};
@@ -51,6 +52,10 @@ const MARGIN_BUFFER_M: f32 = 0.003;
 /// between two support triangles. A shorter one (stance fraction 0.75 has none) makes the
 /// transition reach into the swings on either side, centred on the hand-over.
 const MIN_TRANSITION: f32 = 0.05;
+
+/// Gravity's direction must point at least this far (its z in the footprint frame, the cosine
+/// of the tilt: 78°) into the feet's plane for the COM to be projected along it.
+const MIN_DOWN_Z: f32 = 0.2;
 
 /// The slowest cadence while walking, as a fraction of the maximum speed, so a stop completes.
 const MIN_CADENCE: f32 = 0.1;
@@ -156,10 +161,12 @@ pub enum BodyState {
     Walking,
     /// Taking the last steps back to the standing position.
     Stopping,
+    /// A fall was measured: stopped, every servo moving to (then holding) the safe crouch.
+    Fallen,
 }
 
 impl BodyState {
-    /// A number per state, 0–5 in declaration order (Home … Stopping).
+    /// A number per state, 0–6 in declaration order (Home … Fallen).
     pub const fn kind(self) -> u8 {
         match self {
             BodyState::Home => 0,
@@ -168,6 +175,7 @@ impl BodyState {
             BodyState::Starting => 3,
             BodyState::Walking => 4,
             BodyState::Stopping => 5,
+            BodyState::Fallen => 6,
         }
     }
 
@@ -180,6 +188,7 @@ impl BodyState {
             BodyState::Starting => "starting",
             BodyState::Walking => "walking",
             BodyState::Stopping => "stopping",
+            BodyState::Fallen => "fallen",
         }
     }
 }
@@ -253,6 +262,10 @@ pub struct TickOutput {
     pub ground_speed_mps: f32,
     /// Yaw rate of the body, rad/s.
     pub yaw_rate_rps: f32,
+    /// The measured attitude this tick ran on ([`Body::tick_measured`]), if any.
+    pub measurement: Option<Measurement>,
+    /// The levelling's correction, `(roll, pitch)` radians, on top of the posture inputs.
+    pub levelling_rad: Vector2<f32>,
     /// The reason this tick's command or `dt` was rejected, if it was.
     pub error: Option<CommandError>,
 }
@@ -383,6 +396,12 @@ enum State {
     Walking,
     /// The last steps: which feet have touched down since the stop began.
     Stopping { landed: [bool; 4] },
+    /// A measured fall: the timed move to the safe crouch (then held), and how long the body
+    /// has been upright since.
+    Fallen {
+        timed_move: TimedMove,
+        upright_s: f32,
+    },
 }
 
 impl State {
@@ -394,6 +413,7 @@ impl State {
             State::Starting { .. } => BodyState::Starting,
             State::Walking => BodyState::Walking,
             State::Stopping { .. } => BodyState::Stopping,
+            State::Fallen { .. } => BodyState::Fallen,
         }
     }
 
@@ -404,7 +424,10 @@ impl State {
 
     /// The servos follow degrees directly, with no posture and no feet.
     const fn is_servo_driven(&self) -> bool {
-        matches!(self, State::Home | State::Moving { .. })
+        matches!(
+            self,
+            State::Home | State::Moving { .. } | State::Fallen { .. }
+        )
     }
 }
 
@@ -495,6 +518,17 @@ pub struct Body {
     /// The last tick's COM projection, the feedback of the compensation.
     com_ground: Vector2<f32>,
     odometry: Odometry,
+    /// Servo degrees of the safe crouch, where a fall leaves the servos.
+    crouch_deg: [[f32; 3]; 4],
+    /// The levelling's correction of the body's attitude.
+    level: Levelling,
+    /// This tick's measured attitude, if one was handed in.
+    measured: Option<Measured>,
+    /// The cosines of the fall and the upright tilts (the tests compare cosines).
+    cos_fall_tilt: f32,
+    cos_upright_tilt: f32,
+    /// Roll and pitch both within this cannot make a fall's tilt: `acos √cos_fall_tilt`.
+    fall_free_rad: f32,
     tick: u64,
 }
 
@@ -504,7 +538,11 @@ impl Body {
         config.validate()?;
         let neutral = LegId::ALL.map(|leg| config.neutral_foot(leg));
         let neutral_radius_m = neutral.iter().map(crate::fpu::norm).sum::<f32>() / 4.0;
-        let angles = standing_angles(&config, &neutral)?;
+        let angles = standing_angles(&config, &neutral, config.stand.height_m)?;
+        let crouch =
+            standing_angles(&config, &neutral, config.balance.crouch_height_m).map_err(|_| {
+                crate::config::ConfigError::OutOfRange(crate::config::ConfigField::Balance)
+            })?;
         let mut body = Body {
             config,
             command: Command::STAND,
@@ -529,6 +567,12 @@ impl Body {
             settle: ShiftBlend::DONE,
             com_ground: Vector2::zeros(),
             odometry: Odometry::START,
+            crouch_deg: walking_deg(&config, &crouch),
+            level: Levelling::NONE,
+            measured: None,
+            cos_fall_tilt: libm::cosf(config.balance.fall_tilt_rad),
+            fall_free_rad: libm::acosf(crate::fpu::sqrtf(libm::cosf(config.balance.fall_tilt_rad))),
+            cos_upright_tilt: libm::cosf(config.balance.upright_tilt_rad),
             tick: 0,
         };
         body.set_gait(Gait::Walk);
@@ -588,11 +632,28 @@ impl Body {
     /// reported in [`TickOutput::error`] and the tick runs on the last valid command (with no
     /// time step for an invalid `dt`); nothing here panics or yields NaN for finite input.
     pub fn tick(&mut self, dt: f32, command: &Command) -> TickOutput {
+        self.tick_measured(dt, command, None)
+    }
+
+    /// [`Body::tick`] with the attitude the robot measured, if it has one ([`crate::balance`]):
+    /// the body levels itself, projects its COM along the measured gravity and stops in the
+    /// safe crouch when it falls. With `None` it is exactly [`Body::tick`]; a measurement that
+    /// is not finite counts as none.
+    pub fn tick_measured(
+        &mut self,
+        dt: f32,
+        command: &Command,
+        measurement: Option<&Measurement>,
+    ) -> TickOutput {
         let (dt, error) = self.accept(dt, command);
+        self.measured = measurement
+            .filter(|m| m.is_finite())
+            .map(|m| Measured::new(*m));
         self.tick += 1;
         let motion_inputs = self.slew(dt);
         self.step_state(dt, motion_inputs);
         let (ground_speed_mps, yaw_rate_rps) = self.run_gait(dt);
+        self.level_body(dt);
         // COM compensation (no time step, no change: the estimate below feeds back on itself).
         if dt > 0.0 {
             self.shift = self.compensation_shift(dt);
@@ -652,6 +713,10 @@ impl Body {
 
     /// The state machine's transitions: at most one per tick.
     fn step_state(&mut self, dt: f32, motion_inputs: bool) {
+        if self.has_fallen() {
+            self.begin_fall();
+            return;
+        }
         match &mut self.state {
             State::Home => {
                 if self.command.mode != Mode::Home {
@@ -688,7 +753,77 @@ impl Body {
                     self.state = State::Walking;
                 }
             }
+            State::Fallen {
+                timed_move,
+                upright_s,
+            } => {
+                timed_move.advance(dt);
+                let upright = self
+                    .measured
+                    .is_some_and(|m| m.cos_tilt() > self.cos_upright_tilt);
+                *upright_s = if upright { *upright_s + dt } else { 0.0 };
+                let s = &self.command.steering;
+                let motion_commanded = self.command.mode == Mode::Walk
+                    && (s.forward != 0.0 || s.left != 0.0 || s.turn != 0.0);
+                if timed_move.is_done() {
+                    if self.command.mode == Mode::Home {
+                        self.begin_move(self.home_deg(), MoveEnd::Home);
+                    } else if *upright_s >= self.config.balance.upright_time_s && !motion_commanded
+                    {
+                        self.begin_move(self.walking_deg, MoveEnd::Standing);
+                    }
+                }
+            }
         }
+    }
+
+    /// A measured tilt beyond the fall limit, now or a look-ahead away, while the body stands
+    /// or walks on its feet.
+    fn has_fallen(&self) -> bool {
+        let on_feet = matches!(
+            self.state,
+            State::Standing | State::Starting { .. } | State::Walking | State::Stopping { .. }
+        );
+        let lookahead_s = self.config.balance.fall_lookahead_s;
+        on_feet
+            && self.measured.is_some_and(|m| {
+                m.cos_tilt() < self.cos_fall_tilt
+                    || m.cos_tilt_ahead(lookahead_s, self.fall_free_rad) < self.cos_fall_tilt
+            })
+    }
+
+    /// Stops where the body is and moves every servo to the safe crouch.
+    fn begin_fall(&mut self) {
+        self.state = State::Fallen {
+            timed_move: self.move_to(self.crouch_deg),
+            upright_s: 0.0,
+        };
+        self.settle = ShiftBlend::DONE;
+        self.steering = Steering {
+            speed_mps: self.steering.speed_mps,
+            ramp: self.steering.ramp,
+            slew_per_s: self.steering.slew_per_s,
+            ..Steering::STAND
+        };
+    }
+
+    /// The levelling's correction for this tick: only on the feet, with levelling on; in the
+    /// servo-driven states there is none.
+    fn level_body(&mut self, dt: f32) {
+        if self.state.is_servo_driven() {
+            self.level = Levelling::NONE;
+            return;
+        }
+        let b = &self.config.balance;
+        let measured = self.measured.as_ref().filter(|_| b.levelling).map(|m| &m.m);
+        let p = &self.config.posture;
+        let wanted = Vector2::new(
+            self.steering.roll * p.roll_rad,
+            self.steering.pitch * p.pitch_rad,
+        );
+        let limit = Vector2::new(p.roll_rad, p.pitch_rad);
+        self.level
+            .update(measured, wanted, limit, b.level_gain_per_s, dt);
     }
 
     /// From `Standing`: the new gait, then a home move, or the first step.
@@ -711,19 +846,24 @@ impl Body {
         }
     }
 
-    fn begin_move(&mut self, to: [[f32; 3]; 4], then: MoveEnd) {
+    /// A timed move from the joints as they are to `to`.
+    fn move_to(&self, to: [[f32; 3]; 4]) -> TimedMove {
         let from = LegId::ALL.map(|leg| {
             Joint::ALL.map(|joint| {
                 let angle = self.joints[leg.index()][joint.index()].angle_rad;
                 self.config.servo(leg, joint).degrees_from_angle(angle)
             })
         });
-        let timed_move = TimedMove::new(
+        TimedMove::new(
             from,
             to,
             self.config.servo_move_speed_dps,
             self.steering.ramp,
-        );
+        )
+    }
+
+    fn begin_move(&mut self, to: [[f32; 3]; 4], then: MoveEnd) {
+        let timed_move = self.move_to(to);
         self.state = State::Moving { timed_move, then };
         // The move starts from the joints as they are (any shift included) and ends at home or
         // at the walking position, with no shift: nothing is left to fade when it is done.
@@ -780,7 +920,7 @@ impl Body {
     /// The body shift of the COM compensation for this tick.
     fn compensation_shift(&mut self, dt: f32) -> Vector2<f32> {
         match (&self.state, &self.sequence) {
-            (State::Home | State::Moving { .. }, _) => Vector2::zeros(),
+            (State::Home | State::Moving { .. } | State::Fallen { .. }, _) => Vector2::zeros(),
             (State::Walking | State::Stopping { .. }, Some(seq)) => self.planned_shift(seq),
             (State::Starting { blend }, seq) => blend.toward(match seq {
                 Some(seq) => self.planned_shift(seq),
@@ -917,7 +1057,9 @@ impl Body {
         let mut feet = [FootState::REST; 4];
         let servo_deg = match &self.state {
             State::Home => Some(self.home_deg()),
-            State::Moving { timed_move, .. } => Some(timed_move.now_deg()),
+            State::Moving { timed_move, .. } | State::Fallen { timed_move, .. } => {
+                Some(timed_move.now_deg())
+            }
             _ => None,
         };
         let pose = match servo_deg {
@@ -928,7 +1070,13 @@ impl Body {
                 pose
             }
         };
-        let balance = balance(&self.config, &pose, &legs, &feet);
+        // Gravity's direction in the footprint frame, from the measured attitude; none when the
+        // body lies too far over for a projection onto its feet's plane to mean anything.
+        let down = self
+            .measured
+            .map(|m| pose.footprint_from_body.rotation * m.down_in_body())
+            .filter(|d| d.z < -MIN_DOWN_Z);
+        let balance = balance(&self.config, &pose, &legs, &feet, down.as_ref());
         let world_from_footprint = self.odometry.world_from_footprint();
         TickOutput {
             tick: self.tick,
@@ -948,6 +1096,8 @@ impl Body {
             world_from_footprint,
             ground_speed_mps: 0.0,
             yaw_rate_rps: 0.0,
+            measurement: self.measured.map(|m| m.m),
+            levelling_rad: self.level.correction(),
             error,
         }
     }
@@ -993,13 +1143,14 @@ impl Body {
             s.shift_y * posture.shift_m + self.shift.y,
             height,
         );
-        let upright = s.roll == 0.0 && s.pitch == 0.0 && s.yaw == 0.0;
+        let level = self.level.correction();
+        let upright = s.roll == 0.0 && s.pitch == 0.0 && s.yaw == 0.0 && level == Vector2::zeros();
         let rotation = if upright {
             UnitQuaternion::identity()
         } else {
             UnitQuaternion::from_euler_angles(
-                s.roll * posture.roll_rad,
-                s.pitch * posture.pitch_rad,
+                s.roll * posture.roll_rad + level.x,
+                s.pitch * posture.pitch_rad + level.y,
                 s.yaw * posture.yaw_rad,
             )
         };
@@ -1106,15 +1257,17 @@ fn angles_of(joints: &[JointCommand; 3]) -> JointAngles {
     JointAngles { coax, femur, tibia }
 }
 
-/// The joint angles of the walking position: every foot at its neutral point, standing height.
+/// The joint angles with every foot at its neutral point, `height_m` below the body (the
+/// walking position at the standing height, the safe crouch at the crouch height).
 fn standing_angles(
     config: &RobotConfig,
     neutral: &[Vector2<f32>; 4],
+    height_m: f32,
 ) -> Result<[JointAngles; 4], crate::config::ConfigError> {
     let mut out = [JointAngles::default(); 4];
     for leg in LegId::ALL {
         let n = neutral[leg.index()];
-        let foot = Vector3::new(n.x, n.y, -config.stand.height_m);
+        let foot = Vector3::new(n.x, n.y, -height_m);
         out[leg.index()] = leg::inverse_kinematics(&config.geometry, leg, &foot).map_err(|_| {
             crate::config::ConfigError::OutOfRange(crate::config::ConfigField::StandHeight)
         })?;
@@ -1143,6 +1296,7 @@ fn balance(
     pose: &Pose,
     legs: &[LegPoints; 4],
     feet: &[FootState; 4],
+    down: Option<&Vector3<f32>>,
 ) -> Balance {
     // The feet in stance, counter-clockwise around the body.
     let mut stance_points = [Vector2::zeros(); 4];
@@ -1160,7 +1314,12 @@ fn balance(
     }
     let support = SupportPolygon::from_ccw(&stance_points[..n]);
     let com_m = center_of_mass(&config.mass, legs);
-    let com_ground_m = pose.in_footprint(&com_m).xy();
+    let com_fp = pose.in_footprint(&com_m);
+    // Along gravity onto the feet's plane (z = 0); straight down without a measurement.
+    let com_ground_m = match down {
+        Some(d) => com_fp.xy() + d.xy() * (com_fp.z / -d.z),
+        None => com_fp.xy(),
+    };
     let margin_m = if n == 0 {
         -legs
             .iter()

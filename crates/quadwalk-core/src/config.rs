@@ -3,6 +3,7 @@
 //! [`RobotConfig::SEED`] is the seed robot (see `tests/data/seed/README.md`): every number in it
 //! comes from the seed's `myconfig` and its servo calibration, converted to SI units.
 
+use crate::balance::BalanceParams;
 use crate::leg::{Joint, LegId};
 use crate::servo::{Direction, Pca9685, ServoCalibration, ServoKind};
 
@@ -122,6 +123,8 @@ pub struct RobotConfig {
     pub pca9685: Pca9685,
     /// Angular speed of timed servo moves (home ↔ walking position), servo degrees per second.
     pub servo_move_speed_dps: f32,
+    /// What the body does with a measured attitude ([`crate::balance`]).
+    pub balance: BalanceParams,
 }
 
 const fn seed_servo(leg: LegId, joint: Joint) -> ServoCalibration {
@@ -244,6 +247,7 @@ impl RobotConfig {
             oscillator_hz: 25_000_000.0,
         },
         servo_move_speed_dps: 120.0,
+        balance: BalanceParams::DEFAULT,
     };
 
     /// The seed robot exactly as the seed ran it: stance fraction 0.75, no COM compensation.
@@ -332,6 +336,9 @@ impl RobotConfig {
         if self.stand.height_m >= l.femur_m + l.tibia_m {
             return Err(ConfigError::OutOfRange(ConfigField::StandHeight));
         }
+        if !self.balance.is_valid() || self.balance.crouch_height_m >= self.stand.height_m {
+            return Err(ConfigError::OutOfRange(ConfigField::Balance));
+        }
         let mut used = [false; 16];
         for leg in LegId::ALL {
             for joint in Joint::ALL {
@@ -392,6 +399,8 @@ pub enum ConfigField {
     ServoMoveSpeed,
     /// `pca9685`
     Pca9685,
+    /// `balance`
+    Balance,
 }
 
 /// Why a [`RobotConfig`] was rejected.

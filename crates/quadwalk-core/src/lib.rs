@@ -26,8 +26,11 @@
 //!   timed moves with the seed's trapezoidal ramp ([`TimedMove`]).
 //! - **body** — [`Body`]: the state machine, the gait clock, posture, COM compensation and
 //!   odometry, one [`Body::tick`] at a time.
-//! - **attitude** — [`Attitude`]: the body's roll and pitch from an IMU (a Mahony filter), for
-//!   the balance work; not yet an input of the tick.
+//! - **attitude** — [`Attitude`]: the body's roll and pitch from an IMU (a Mahony filter); the
+//!   robot application runs it and hands its estimate to the tick.
+//! - **balance** — [`Measurement`] (the measured attitude, an optional input of
+//!   [`Body::tick_measured`]), [`BalanceParams`] and [`Levelling`]: body levelling, the COM
+//!   projected along measured gravity, fall detection and the safe crouch.
 //!
 //! ## Units and frames
 //! SI everywhere: metres, radians, seconds (servo degrees exist only in [`servo`]). Frames follow
@@ -40,6 +43,7 @@
 #![deny(unsafe_code)]
 
 pub mod attitude;
+pub mod balance;
 pub mod body;
 pub mod config;
 mod fpu;
@@ -50,6 +54,7 @@ pub mod stability;
 pub mod steering;
 
 pub use attitude::{Attitude, AttitudeGains, roll_pitch_yaw};
+pub use balance::{BalanceParams, Levelling, Measurement};
 pub use body::{
     Body, BodyState, Command, CommandError, FootState, MAX_DT_S, Mode, SHIFT_TIME_S, TickOutput,
 };

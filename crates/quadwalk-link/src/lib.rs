@@ -47,6 +47,6 @@ pub use frame::{
     DecodeError, Decoder, EncodeError, MAX_FRAME, MAX_PACKET, VERSION, decode, encode,
 };
 pub use message::{
-    Action, BusCounters, BusError, BusOp, Event, Fault, HostMessage, Phase, Rejection, Report,
-    Request, ResetReason, SCHEDULE_LEN, Telemetry,
+    Action, BusCounters, BusError, BusOp, Event, Fault, HostMessage, ImuError, ImuSample,
+    ImuStatus, Phase, Rejection, Report, Request, ResetReason, SCHEDULE_LEN, Telemetry,
 };

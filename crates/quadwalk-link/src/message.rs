@@ -145,6 +145,10 @@ pub struct Telemetry {
     pub reset: ResetReason,
     /// The servo bus's error counters since power-up.
     pub bus: BusCounters,
+    /// The IMU sample of this step, if one came.
+    pub imu: Option<ImuSample>,
+    /// What the robot knows of its IMU (the attitude estimate is `tick.measurement`).
+    pub imu_status: ImuStatus,
     /// The body's output at this step: every joint command, the feet, COM, support polygon,
     /// margin and pose. In calibration, the joints are the held pulses.
     pub tick: TickOutput,
@@ -322,6 +326,61 @@ impl BusCounters {
     }
 }
 
+/// One IMU sample in SI units on the body's axes (REP-103: x forward, y left, z up), as the
+/// board layer hands it to the robot application each control step.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ImuSample {
+    /// Angular rate about x, y, z, rad/s.
+    pub gyro_rad_s: [f32; 3],
+    /// Specific force along x, y, z, m/s² (at rest and level `[0, 0, +g]`).
+    pub accel_m_s2: [f32; 3],
+}
+
+/// Why the IMU gave no sample this control step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ImuError {
+    /// Nothing answered at the IMU's address, or what answered is not the expected part (its
+    /// identity register).
+    NotFound,
+    /// A transfer with the IMU failed.
+    Bus(BusError),
+    /// The part answered with a reading that cannot be a real one (not finite, or every axis at
+    /// full scale).
+    Implausible,
+}
+
+impl core::fmt::Display for ImuError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ImuError::NotFound => f.write_str("no IMU found"),
+            ImuError::Bus(e) => write!(f, "IMU bus: {e}"),
+            ImuError::Implausible => f.write_str("implausible IMU reading"),
+        }
+    }
+}
+
+/// What the robot knows of its IMU: the balance runs only while it is [`ImuStatus::Ok`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ImuStatus {
+    /// No reading since power-up: no IMU is fitted (or the board layer has none); open loop.
+    Absent,
+    /// Readings arrive; the attitude estimate is handed to the body.
+    Ok,
+    /// Readings stopped (the last error): open loop until they come back.
+    Lost(ImuError),
+}
+
+impl ImuStatus {
+    /// The status's name, as shown to people.
+    pub const fn name(self) -> &'static str {
+        match self {
+            ImuStatus::Absent => "absent",
+            ImuStatus::Ok => "ok",
+            ImuStatus::Lost(_) => "lost",
+        }
+    }
+}
+
 /// Why the robot's processor (re)started, as its reset controller recorded it (i.MX RT1062:
 /// `SRC_SRSR`; the virtual robot: [`ResetReason::PowerOn`], or [`ResetReason::Watchdog`] after
 /// its simulated watchdog fired).
@@ -390,6 +449,14 @@ pub enum Event {
     Calibrating,
     /// The robot application started (control step 1), outputs off; why the processor reset.
     Boot(ResetReason),
+    /// The body measured a fall: it stopped and is moving every servo to the safe crouch
+    /// (`BodyState::Fallen`); it stands up again once upright with no motion commanded.
+    Fall,
+    /// The IMU gave no sample (the error) for a few control steps, or none is found: the
+    /// balance is off, the robot runs open loop.
+    ImuLost(ImuError),
+    /// IMU samples arrive (again): the balance is on.
+    ImuOk,
 }
 
 impl core::fmt::Display for Event {
@@ -403,6 +470,9 @@ impl core::fmt::Display for Event {
             Event::Disarmed => f.write_str("disarmed"),
             Event::Calibrating => f.write_str("calibrating"),
             Event::Boot(reason) => write!(f, "boot ({reason} reset), outputs off"),
+            Event::Fall => f.write_str("fall: stopped, crouching"),
+            Event::ImuLost(error) => write!(f, "IMU lost ({error}): balance off, open loop"),
+            Event::ImuOk => f.write_str("IMU ok: balance on"),
         }
     }
 }

@@ -170,6 +170,8 @@ fn any_report() -> impl Strategy<Value = Report> {
                         overruns,
                         reset,
                         bus: counters(base),
+                        imu: imu_sample(step),
+                        imu_status: all_imu_statuses()[(base % 5) as usize],
                         tick,
                     })
                 },

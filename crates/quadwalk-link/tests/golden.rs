@@ -18,12 +18,12 @@ use common::{frame_of, hex};
 use nalgebra::{Quaternion, Translation3};
 use quadwalk_core::{
     Body, BodyState, Clamp, Command, CommandError, FootState, Gait, Input, Isometry3, JointCommand,
-    LegPoints, Mode, RobotConfig, Steering, SteeringError, SupportPolygon, TickOutput,
+    LegPoints, Measurement, Mode, RobotConfig, Steering, SteeringError, SupportPolygon, TickOutput,
     UnitQuaternion, Vector2, Vector3,
 };
 use quadwalk_link::{
-    BusCounters, BusError, BusOp, Event, Fault, HostMessage, Phase, Rejection, Report, Request,
-    ResetReason, Telemetry, VERSION, decode,
+    BusCounters, BusError, BusOp, Event, Fault, HostMessage, ImuSample, ImuStatus, Phase,
+    Rejection, Report, Request, ResetReason, Telemetry, VERSION, decode,
 };
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -59,9 +59,9 @@ fn pinned_crc<M: Serialize + DeserializeOwned + PartialEq + Debug>(
 }
 
 #[test]
-fn the_version_is_3() {
+fn the_version_is_4() {
     // Bumping VERSION changes every frame below: update them together.
-    assert_eq!(VERSION, 3);
+    assert_eq!(VERSION, 4);
 }
 
 #[test]
@@ -72,10 +72,10 @@ fn ping() {
             host_time_us: 1_000_000,
         },
     };
-    // 03 COBS: the next zero is 3 bytes on | 02 VERSION | 01 seq 1 | (00) Request::Ping |
+    // 03 COBS: the next zero is 3 bytes on | 04 VERSION | 01 seq 1 | (00) Request::Ping |
     // 08 COBS: no zero in the next 7 bytes | c0 84 3d host_time_us 1 000 000 (varint) |
-    // 06 ae 42 57 CRC-32 0x5742ae06 of 02 01 00 c0 84 3d | 00 delimiter.
-    pinned(&ping, "03030108c0843da37d1e9c00");
+    // 1b 4d 1b 81: the CRC-32 of 04 01 00 c0 84 3d | 00 delimiter.
+    pinned(&ping, "03040108c0843d1b4d1b8100");
 }
 
 #[test]
@@ -90,8 +90,8 @@ fn stand_at_a_step() {
     pinned(
         &stand,
         concat!(
-            "0503ac0201010101010101010101010101010101010101010101010101010101",
-            "010101010101010109cdcc4c3e0ad7233e01038040010801f403ff01cde500",
+            "0504ac0201010101010101010101010101010101010101010101010101010101",
+            "010101010101010109cdcc4c3e0ad7233e01038040010801f403c33e99ae00",
         ),
     );
 }
@@ -116,9 +116,9 @@ fn a_custom_gait_now() {
     pinned(
         &custom,
         concat!(
-            "040302010101023f01010101010380be01010101010101010101010101010101",
+            "040402010101023f01010101010380be01010101010101010101010101010101",
             "0101010101010109cdcc4c3e0ad7233e0104804006010101010101023f010380",
-            "3e0103403f010530f4472000",
+            "3e0103403f0105605b047500",
         ),
     );
 }
@@ -130,7 +130,7 @@ fn ack() {
             seq: 300,
             step: 500,
         },
-        "020309ac02f403ddd4b6da00",
+        "020409ac02f40365e4b3c700",
     );
 }
 
@@ -142,7 +142,7 @@ fn rejected_steering() {
             Input::Speed,
         ))),
     };
-    pinned(&rejected, "040301040107010963399ff200");
+    pinned(&rejected, "0404010401070109ed07383700");
 }
 
 #[test]
@@ -154,7 +154,7 @@ fn fault_event() {
             cause: BusError::StuckBus,
         }),
     };
-    pinned(&event, "0d0303f0a204040103884849cd00");
+    pinned(&event, "0d0403f0a20404010391418cc700");
 }
 
 #[test]
@@ -163,7 +163,7 @@ fn boot_event_after_a_watchdog_reset() {
         step: 1,
         event: Event::Boot(ResetReason::Watchdog),
     };
-    pinned(&event, "0a030301070145eeb3aa00");
+    pinned(&event, "0a04030107015532931800");
 }
 
 /// A tick whose every field holds its own value, exactly representable, so the frame shows
@@ -231,6 +231,13 @@ fn synthetic_tick() -> TickOutput {
         world_from_footprint: pose(-2.5),
         ground_speed_mps: 0.0875,
         yaw_rate_rps: -0.0625,
+        measurement: Some(Measurement {
+            roll_rad: 0.0625,
+            pitch_rad: -0.125,
+            roll_rate_rps: 0.5,
+            pitch_rate_rps: -1.0,
+        }),
+        levelling_rad: Vector2::new(-0.0625, 0.125),
         error: Some(CommandError::TimeStep),
     }
 }
@@ -255,9 +262,14 @@ fn synthetic_telemetry() {
             failed_steps: 7,
             faults: 200,
         },
+        imu: Some(ImuSample {
+            gyro_rad_s: [0.5, -0.25, 0.125],
+            accel_m_s2: [0.0, 1.0, 9.75],
+        }),
+        imu_status: ImuStatus::Ok,
         tick: synthetic_tick(),
     });
-    pinned_crc(&telemetry, 719, 0x6493_ae48);
+    pinned_crc(&telemetry, 770, 0xe2a6_2ec9);
 }
 
 /// Telemetry of the seed robot after 1.5 s of trotting forward and turning (150 ticks of
@@ -288,7 +300,9 @@ fn telemetry_of_a_walking_body() {
         overruns: 0,
         reset: ResetReason::PowerOn,
         bus: BusCounters::default(),
+        imu: None,
+        imu_status: ImuStatus::Absent,
         tick,
     });
-    pinned_crc(&telemetry, 716, 0x6f60_f5fc);
+    pinned_crc(&telemetry, 727, 0x7d6d_ef4d);
 }

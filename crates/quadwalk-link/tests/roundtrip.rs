@@ -15,8 +15,9 @@ use proptest::test_runner::FileFailurePersistence;
 use quadwalk_core::{Command, CommandError, Gait, Input, Mode, SteeringError, TickOutput};
 use quadwalk_link::fuzzing::frame_packet;
 use quadwalk_link::{
-    BusError, BusOp, DecodeError, Decoder, EncodeError, Fault, HostMessage, MAX_FRAME, MAX_PACKET,
-    Phase, Report, Request, ResetReason, Telemetry, VERSION, decode, encode,
+    BusError, BusOp, DecodeError, Decoder, EncodeError, Fault, HostMessage, ImuError, ImuSample,
+    ImuStatus, MAX_FRAME, MAX_PACKET, Phase, Report, Request, ResetReason, Telemetry, VERSION,
+    decode, encode,
 };
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -365,12 +366,18 @@ fn widest(tick: TickOutput) -> Report {
         overruns: u32::MAX,
         reset: ResetReason::Unknown,
         bus: counters(u32::MAX),
+        imu: Some(ImuSample {
+            gyro_rad_s: [1.0; 3],
+            accel_m_s2: [2.0; 3],
+        }),
+        imu_status: ImuStatus::Lost(ImuError::Bus(BusError::Other)),
         tick: TickOutput {
             tick: u64::MAX,
             gait: Gait::Custom([0.0, 0.25, 0.5, 0.75]),
             error: Some(CommandError::Steering(SteeringError::OutOfRange(
                 Input::Slew,
             ))),
+            measurement: Some(quadwalk_core::Measurement::default()),
             ..tick
         },
     })
@@ -410,7 +417,7 @@ fn the_largest_telemetry_frame_fits_with_margin() {
     assert!(worst_frame <= MAX_FRAME);
     // As `MAX_PACKET`'s docs in frame.rs say.
     assert_eq!(
-        packet_len, 770,
+        packet_len, 823,
         "the longest telemetry packet changed: update MAX_PACKET's docs"
     );
 }

@@ -4,8 +4,8 @@ use crate::error::{ErrorKind, ModelError};
 use crate::lines::{line_of_offset, line_of_toml_key, one_line};
 use crate::servo_model::{KG_CM_NM, ServoModel, ServoModels};
 use quadwalk_core::{
-    CalibrationError, ConfigError, ConfigField, Direction, GaitParams, Joint, LegId, Pca9685,
-    PostureLimits, RobotConfig, ServoCalibration, ServoKind, StandingPose,
+    BalanceParams, CalibrationError, ConfigError, ConfigField, Direction, GaitParams, Joint, LegId,
+    Pca9685, PostureLimits, RobotConfig, ServoCalibration, ServoKind, StandingPose,
 };
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -20,7 +20,24 @@ struct CalibrationFile {
     stand: Option<StandTable>,
     gait: Option<GaitTable>,
     posture: Option<PostureTable>,
+    balance: Option<BalanceTable>,
     servo_model: Option<ServoModelTables>,
+}
+
+/// The `[balance]` table: what the body does with a measured attitude. Angles in radians.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BalanceTable {
+    levelling: Option<bool>,
+    level_gain_per_s: Option<f32>,
+    fall_tilt_rad: Option<f32>,
+    fall_lookahead_s: Option<f32>,
+    upright_tilt_rad: Option<f32>,
+    upright_time_s: Option<f32>,
+    crouch_height_m: Option<f32>,
+    attitude_kp: Option<f32>,
+    attitude_ki: Option<f32>,
+    attitude_accel_gate: Option<f32>,
 }
 
 #[derive(Deserialize)]
@@ -142,6 +159,7 @@ pub(crate) struct Calibration {
     pub stand: StandingPose,
     pub gait: GaitParams,
     pub posture: PostureLimits,
+    pub balance: BalanceParams,
     pub servo_move_speed_dps: f32,
     pub servo_models: ServoModels,
 }
@@ -295,6 +313,19 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<Calibration, ModelError> {
         set(&mut posture.yaw_rad, p.yaw_rad);
         set(&mut posture.shift_m, p.shift_m);
     }
+    let mut balance = seed.balance;
+    if let Some(b) = &parsed.balance {
+        set(&mut balance.levelling, b.levelling);
+        set(&mut balance.level_gain_per_s, b.level_gain_per_s);
+        set(&mut balance.fall_tilt_rad, b.fall_tilt_rad);
+        set(&mut balance.fall_lookahead_s, b.fall_lookahead_s);
+        set(&mut balance.upright_tilt_rad, b.upright_tilt_rad);
+        set(&mut balance.upright_time_s, b.upright_time_s);
+        set(&mut balance.crouch_height_m, b.crouch_height_m);
+        set(&mut balance.attitude.kp, b.attitude_kp);
+        set(&mut balance.attitude.ki, b.attitude_ki);
+        set(&mut balance.attitude.accel_gate, b.attitude_accel_gate);
+    }
     let mut servo_models = ServoModels::default();
     if let Some(tables) = &parsed.servo_model {
         for (table, slot, name) in [
@@ -321,6 +352,7 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<Calibration, ModelError> {
         stand,
         gait,
         posture,
+        balance,
         servo_move_speed_dps: parsed
             .servo_move_speed_dps
             .unwrap_or(seed.servo_move_speed_dps),
@@ -358,6 +390,7 @@ pub(crate) fn locate_config_error(
             ConfigField::Posture => (false, key("posture", "")),
             ConfigField::ServoMoveSpeed => (false, key("", "servo_move_speed_dps")),
             ConfigField::Pca9685 => (false, key("pca9685", "")),
+            ConfigField::Balance => (false, key("balance", "")),
         },
         ConfigError::Servo { leg, joint, .. } => {
             (false, key(&format!("servo.{}", leg.joint_name(*joint)), ""))
@@ -454,6 +487,22 @@ pub fn to_calibration_toml(config: &RobotConfig) -> String {
         float(p.yaw_rad),
         float(p.shift_m),
     ));
+    let b = &config.balance;
+    out.push_str(&format!(
+        "\n[balance]\nlevelling = {}\nlevel_gain_per_s = {}\nfall_tilt_rad = {}\n\
+         fall_lookahead_s = {}\nupright_tilt_rad = {}\nupright_time_s = {}\n\
+         crouch_height_m = {}\nattitude_kp = {}\nattitude_ki = {}\nattitude_accel_gate = {}\n",
+        b.levelling,
+        float(b.level_gain_per_s),
+        float(b.fall_tilt_rad),
+        float(b.fall_lookahead_s),
+        float(b.upright_tilt_rad),
+        float(b.upright_time_s),
+        float(b.crouch_height_m),
+        float(b.attitude.kp),
+        float(b.attitude.ki),
+        float(b.attitude.accel_gate),
+    ));
     out
 }
 
@@ -470,6 +519,7 @@ mod tests {
         assert_eq!(c.stand, seed.stand);
         assert_eq!(c.gait, seed.gait);
         assert_eq!(c.posture, seed.posture);
+        assert_eq!(c.balance, seed.balance);
         assert_eq!(c.servo_move_speed_dps, seed.servo_move_speed_dps);
     }
 

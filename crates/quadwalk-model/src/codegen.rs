@@ -140,6 +140,26 @@ pub fn rust_source(config: &RobotConfig) -> String {
         "    servo_move_speed_dps: {},",
         f(config.servo_move_speed_dps)
     );
+    let b = &config.balance;
+    let a = &b.attitude;
+    let _ = writeln!(
+        out,
+        "    balance: ::quadwalk_core::BalanceParams {{ levelling: {}, level_gain_per_s: {}, \
+         fall_tilt_rad: {}, fall_lookahead_s: {}, upright_tilt_rad: {}, upright_time_s: {}, \
+         crouch_height_m: {}, attitude: ::quadwalk_core::AttitudeGains {{ kp: {}, ki: {}, \
+         accel_gate: {}, gravity_m_s2: {} }} }},",
+        b.levelling,
+        f(b.level_gain_per_s),
+        f(b.fall_tilt_rad),
+        f(b.fall_lookahead_s),
+        f(b.upright_tilt_rad),
+        f(b.upright_time_s),
+        f(b.crouch_height_m),
+        f(a.kp),
+        f(a.ki),
+        f(a.accel_gate),
+        f(a.gravity_m_s2),
+    );
     out.push_str("};\n");
     out
 }

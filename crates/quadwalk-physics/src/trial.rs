@@ -5,11 +5,17 @@
 //! physics runs the steps of one control period, every one of them watched by the [`Judge`].
 //! The core's own idea of where the body is (its `world_from_body`, dead reckoning from the
 //! steering) is the odometry the verdict compares the true body with.
+//!
+//! With feedback on ([`Trial::set_feedback`]) the simulated IMU closes the loop as on the
+//! robot: each tick the IMU's mean over the last period goes through the core's attitude filter
+//! ([`Attitude`], aligned on the first reading, as `quadwalk-robot` does) and its estimate into
+//! [`Body::tick_measured`]. The virtual robot (`quadwalk-virtual --physics`) runs the whole
+//! robot application on the same IMU instead.
 
 use crate::imu::ImuReading;
 use crate::physics::{CHANNELS, MeasuredState, Physics, PhysicsError, PhysicsParams};
 use crate::verdict::{ContactStats, FallRule, Judge, Track, Verdict};
-use quadwalk_core::{Body, Command, Gait, Steering, TickOutput};
+use quadwalk_core::{Attitude, Body, Command, Gait, Steering, TickOutput};
 use quadwalk_model::Robot;
 
 /// The core and the physics in step. See the module documentation.
@@ -18,6 +24,8 @@ pub struct Trial {
     rig: Rig,
     dt_s: f32,
     last: TickOutput,
+    /// The attitude filter while feedback is on, and whether it is aligned yet.
+    feedback: Option<(Attitude, bool)>,
 }
 
 /// The physics, judged: what the board puts out drives it for one control period at a time,
@@ -235,6 +243,7 @@ impl Trial {
             rig,
             dt_s: 1.0 / rate_hz.max(1) as f32,
             last,
+            feedback: None,
         };
         push_pose(&mut trial.rig.odometry, &trial.last);
         Ok(trial)
@@ -243,11 +252,28 @@ impl Trial {
     /// One control tick with `command`: the core's output (the measured state is
     /// [`Trial::state`]).
     pub fn tick(&mut self, command: &Command) -> &TickOutput {
-        self.last = self.body.tick(self.dt_s, command);
+        let measurement = self.feedback.as_mut().map(|(filter, aligned)| {
+            let imu = self.rig.imu_mean;
+            if !*aligned {
+                filter.align(imu.accel_m_s2);
+                *aligned = true;
+            }
+            filter.update(imu.gyro_rad_s, imu.accel_m_s2, self.dt_s);
+            filter.measurement(imu.gyro_rad_s)
+        });
+        self.last = self
+            .body
+            .tick_measured(self.dt_s, command, measurement.as_ref());
         let pulses = pulses_of(&self.last);
         self.rig
             .period(&self.last, &pulses, true, f64::from(self.dt_s));
         &self.last
+    }
+
+    /// Closes the loop through the simulated IMU (on) or runs open loop (off, the default): see
+    /// the module documentation. Turning it on starts a fresh filter.
+    pub fn set_feedback(&mut self, on: bool) {
+        self.feedback = on.then(|| (Attitude::new(self.body.config().balance.attitude), false));
     }
 
     /// A fresh trial of `robot` on `params` at 100 Hz with the default fall rule, `command` run

@@ -105,6 +105,13 @@
 //! watchdog, a lockup, overheating) the robot starts [`Phase::Disarmed`] — its first step puts
 //! the board to sleep — and boots only on `Arm`.
 //!
+//! ## The IMU
+//! [`Mpu6050`] ([`imu`]) reads an MPU-6050-class IMU over embedded-hal I2C as an
+//! [`ImuSample`] in SI units on the body's axes (a [`Mounting`] maps the chip's axes onto
+//! them); [`Mpu6050::poll`] is the firmware's once-per-step call, which sets the part up at
+//! boot and again once a second while it is absent. The firmware hands each step's result,
+//! sample or [`ImuError`], to the robot before the step.
+//!
 //! [`recovery`] is the I2C bus clear (nine clocks and a STOP) and [`rt1062`] the chip's reset
 //! and timeout arithmetic, both for the firmware and tested here.
 //!
@@ -116,6 +123,7 @@
 #![forbid(unsafe_code)]
 
 mod bus;
+pub mod imu;
 pub mod pca9685;
 pub mod recovery;
 mod robot;
@@ -123,10 +131,11 @@ pub mod rt1062;
 mod time;
 
 pub use bus::{ClassifyError, OSCILLATOR_START_US, ServoBus};
+pub use imu::{ChipAxis, Mounting, MountingError, Mpu6050, Part};
 pub use pca9685::{DEFAULT_ADDRESS, NoOutputEnable, Pca9685Bus, Pca9685Error};
 /// The link's types the robot's API uses.
 pub use quadwalk_link::{
-    BusCounters, BusError, BusOp, Event, Fault, Phase, Rejection, ResetReason,
+    BusCounters, BusError, BusOp, Event, Fault, ImuError, ImuSample, Phase, Rejection, ResetReason,
 };
-pub use robot::{Robot, RobotError, Settings, SettingsError, Transmit};
+pub use robot::{IMU_LOST_AFTER, Robot, RobotError, Settings, SettingsError, Transmit};
 pub use time::Instant;

@@ -3,12 +3,103 @@
 use crate::bus::{ClassifyError, OSCILLATOR_START_US, ServoBus};
 use crate::time::Instant;
 use quadwalk_core::{
-    Body, BodyState, Command, ConfigError, JointCommand, Mode, RobotConfig, TickOutput,
+    Attitude, Body, BodyState, Command, ConfigError, JointCommand, Measurement, Mode, RobotConfig,
+    TickOutput,
 };
 use quadwalk_link::{
-    Action, BusCounters, BusError, BusOp, Decoder, Event, Fault, HostMessage, MAX_FRAME, Phase,
-    Rejection, Report, Request, ResetReason, SCHEDULE_LEN, Telemetry, encode,
+    Action, BusCounters, BusError, BusOp, Decoder, Event, Fault, HostMessage, ImuError, ImuSample,
+    ImuStatus, MAX_FRAME, Phase, Rejection, Report, Request, ResetReason, SCHEDULE_LEN, Telemetry,
+    encode,
 };
+
+/// Consecutive control steps without a sample (a failed read, or none handed in) after which a
+/// working IMU counts as lost: until then the body keeps the last estimate.
+pub const IMU_LOST_AFTER: u8 = 3;
+
+/// The IMU as the robot application sees it: the reading handed in for the next step, the
+/// attitude filter, the status.
+#[derive(Clone, Debug)]
+struct Sensing {
+    filter: Attitude,
+    status: ImuStatus,
+    /// The reading [`Robot::measure`] handed in for the next step.
+    pending: Option<Result<ImuSample, ImuError>>,
+    /// The last step's sample, for telemetry.
+    sample: Option<ImuSample>,
+    /// Consecutive steps without a sample while [`ImuStatus::Ok`].
+    misses: u8,
+    /// The estimate the body gets; `None` unless the IMU is working.
+    estimate: Option<Measurement>,
+}
+
+impl Sensing {
+    fn new(config: &RobotConfig) -> Sensing {
+        Sensing {
+            filter: Attitude::new(config.balance.attitude),
+            status: ImuStatus::Absent,
+            pending: None,
+            sample: None,
+            misses: 0,
+            estimate: None,
+        }
+    }
+
+    /// Takes the step's reading into the filter over `dt_s`; the event when the IMU's status
+    /// changed (found, or lost).
+    fn step(&mut self, dt_s: f32) -> Option<Event> {
+        let reading = self.pending.take();
+        self.sample = None;
+        match reading {
+            Some(Ok(sample)) => {
+                let [gx, gy, gz] = sample.gyro_rad_s;
+                let [ax, ay, az] = sample.accel_m_s2;
+                if !(gx.is_finite()
+                    && gy.is_finite()
+                    && gz.is_finite()
+                    && ax.is_finite()
+                    && ay.is_finite()
+                    && az.is_finite())
+                {
+                    return self.miss(ImuError::Implausible);
+                }
+                let found = self.status != ImuStatus::Ok;
+                if found {
+                    // The first sample (or the first after a loss): roll and pitch from gravity.
+                    self.filter.align(sample.accel_m_s2);
+                }
+                self.filter
+                    .update(sample.gyro_rad_s, sample.accel_m_s2, dt_s);
+                self.sample = Some(sample);
+                self.status = ImuStatus::Ok;
+                self.misses = 0;
+                self.estimate = Some(self.filter.measurement(sample.gyro_rad_s));
+                found.then_some(Event::ImuOk)
+            }
+            Some(Err(error)) => self.miss(error),
+            None if self.status == ImuStatus::Ok => self.miss(ImuError::NotFound),
+            None => None,
+        }
+    }
+
+    fn miss(&mut self, error: ImuError) -> Option<Event> {
+        match self.status {
+            ImuStatus::Ok => {
+                self.misses = self.misses.saturating_add(1);
+                if self.misses < IMU_LOST_AFTER {
+                    return None;
+                }
+            }
+            ImuStatus::Absent => {}
+            ImuStatus::Lost(_) => {
+                self.status = ImuStatus::Lost(error);
+                return None;
+            }
+        }
+        self.status = ImuStatus::Lost(error);
+        self.estimate = None;
+        Some(Event::ImuLost(error))
+    }
+}
 
 /// Where the robot's frames go: the serial port's transmit queue on the robot, a recorder on
 /// the host.
@@ -206,6 +297,7 @@ pub struct Robot<B: ServoBus> {
     /// answer); every step in the safe state tries again.
     outputs_off_pending: bool,
     reset: ResetReason,
+    sensing: Sensing,
 }
 
 /// The command the robot holds while it boots: home, then stand.
@@ -250,6 +342,7 @@ impl<B: ServoBus> Robot<B> {
             failing_steps: 0,
             outputs_off_pending: false,
             reset: ResetReason::Unknown,
+            sensing: Sensing::new(&config),
         })
     }
 
@@ -292,6 +385,26 @@ impl<B: ServoBus> Robot<B> {
     /// The current phase.
     pub fn phase(&self) -> Phase {
         self.state.phase()
+    }
+
+    /// What the robot knows of its IMU.
+    pub fn imu_status(&self) -> ImuStatus {
+        self.sensing.status
+    }
+
+    /// The attitude estimate the body runs on, while the IMU works.
+    pub fn attitude(&self) -> Option<&Measurement> {
+        self.sensing.estimate.as_ref()
+    }
+
+    /// Hands in the IMU's reading for the next [`Robot::step`] (the board layer reads its IMU
+    /// each control step and calls this right before the step). The step runs it through the
+    /// attitude filter and hands the estimate to [`Body::tick_measured`]. Without a reading
+    /// (never called) the robot runs open loop; a failed reading is counted, and after
+    /// [`IMU_LOST_AFTER`] steps in a row without a sample the IMU is lost
+    /// ([`Event::ImuLost`], open loop) until a sample comes again ([`Event::ImuOk`]).
+    pub fn measure(&mut self, reading: Result<ImuSample, ImuError>) {
+        self.sensing.pending = Some(reading);
     }
 
     /// The command the body runs on.
@@ -541,6 +654,10 @@ impl<B: ServoBus> Robot<B> {
         if self.state == State::Ready {
             self.apply_schedule(self.steps);
         }
+        if let Some(event) = self.sensing.step(self.settings.dt_s()) {
+            self.send_event(self.steps, event, out);
+        }
+        let was_fallen = self.last_tick.state == BodyState::Fallen;
         let run = self.failing_steps;
         let event = self.advance(now);
         // A step whose bus work all went through ends a run of failed steps: the run counts
@@ -551,11 +668,15 @@ impl<B: ServoBus> Robot<B> {
         if let Some(event) = event {
             self.send_event(self.steps, event, out);
         }
+        let fell = !was_fallen && self.last_tick.state == BodyState::Fallen;
+        if fell {
+            self.send_event(self.steps, Event::Fall, out);
+        }
         if self.telemetry_every > 0 && self.steps.is_multiple_of(u64::from(self.telemetry_every)) {
             let telemetry = Report::Telemetry(self.telemetry(now));
             self.send(&telemetry, out);
         }
-        event
+        event.or(fell.then_some(Event::Fall))
     }
 
     /// The telemetry of the last step, at `now`.
@@ -569,6 +690,8 @@ impl<B: ServoBus> Robot<B> {
             overruns: self.overruns,
             reset: self.reset,
             bus: self.bus_counters,
+            imu: self.sensing.sample,
+            imu_status: self.sensing.status,
             tick: self.last_tick,
         }
     }
@@ -692,7 +815,11 @@ impl<B: ServoBus> Robot<B> {
 
     /// Ticks the body on the held command and writes its pulses (see [`Robot::step_call`]).
     fn tick_and_write(&mut self) -> Result<(), Option<Event>> {
-        self.last_tick = self.body.tick(self.settings.dt_s(), &self.command);
+        self.last_tick = self.body.tick_measured(
+            self.settings.dt_s(),
+            &self.command,
+            self.sensing.estimate.as_ref(),
+        );
         let joints = self.last_tick.joints;
         self.step_call(BusOp::Write, |bus| bus.write_pulses(&joints))
     }

@@ -1,5 +1,7 @@
-//! Runs the scenario on the host and prints its [`quadwalk_scenario::Summary`], the same lines the
-//! M7 harness prints (`harness/run.sh` compares them).
+//! Runs the scenario on the host, open loop and then with the scripted IMU
+//! ([`quadwalk_scenario::run_imu`]), and prints both [`quadwalk_scenario::Summary`]s, the same
+//! lines the M7 harness prints (`harness/run.sh` compares them). `--timeline` and `--trace`
+//! cover the open-loop run only.
 //!
 //! `cargo run -p quadwalk-scenario --example host_hash [-- --timeline | --trace]`:
 //! `--timeline` also prints every change of state or gait and every rejected command;
@@ -19,6 +21,7 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
+    let mut imu_body = body.clone();
     let rate = quadwalk_scenario::DEFAULT_RATE_HZ;
     let mut last = None;
     let mut last_error = None;
@@ -42,9 +45,12 @@ fn main() -> ExitCode {
             last_error = out.error;
         }
     });
-    match summary {
-        Ok(s) => {
+    let imu = summary
+        .and_then(|s| quadwalk_scenario::run_imu(&mut imu_body, rate, |_, _| {}).map(|i| (s, i)));
+    match imu {
+        Ok((s, i)) => {
             println!("{s}");
+            println!("{i}");
             ExitCode::SUCCESS
         }
         Err(e) => {

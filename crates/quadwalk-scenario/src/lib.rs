@@ -23,7 +23,7 @@
 #![forbid(unsafe_code)]
 
 use quadwalk_core::{
-    Body, Clamp, Command, Gait, MAX_DT_S, Mode, Steering, TickOutput, Vector2, Vector3,
+    Body, Clamp, Command, Gait, MAX_DT_S, Measurement, Mode, Steering, TickOutput, Vector2, Vector3,
 };
 
 /// Length of the scenario, seconds.
@@ -159,6 +159,47 @@ pub const SCENARIO: [(f32, Command); 27] = [
     ),
     (59.0, Command::STAND),
 ];
+
+/// The scripted attitude of the IMU run ([`run_imu`]) at tick `k` of a run at `rate_hz`: what a
+/// robot's attitude filter could hand the body, with every path of the balance in it.
+///
+/// | seconds | measurement |
+/// |---|---|
+/// | 0 – 2 | none (no IMU yet: open loop) |
+/// | 2 – 14 | a rocking slope: roll `0.06 sin(2πt/5)`, pitch `0.12 sin(2πt/8)`, with their rates |
+/// | 14 – 15 | none (the IMU lost: the levelling fades out) |
+/// | 15 – 42 | the rocking slope again |
+/// | 42 – 42.4 | a fall: roll ramps up at 2 rad/s to 0.8 rad |
+/// | 42.4 – 43 | lying at 0.8 rad |
+/// | 43 – 60 | upright, rocking slope; the stand command at 44 s lets the body stand up |
+///
+/// It does not respond to the body (a scripted input, not a simulation), so the levelling also
+/// runs into its limits.
+pub fn imu_measurement(k: u64, rate_hz: u32) -> Option<Measurement> {
+    let t = k as f32 / rate_hz as f32;
+    let tau = 2.0 * core::f32::consts::PI;
+    let rocking = || {
+        let (wr, wp) = (tau / 5.0, tau / 8.0);
+        Measurement {
+            roll_rad: 0.06 * libm::sinf(wr * t),
+            pitch_rad: 0.12 * libm::sinf(wp * t),
+            roll_rate_rps: 0.06 * wr * libm::cosf(wr * t),
+            pitch_rate_rps: 0.12 * wp * libm::cosf(wp * t),
+        }
+    };
+    let tipped = |roll_rad: f32, roll_rate_rps: f32| Measurement {
+        roll_rad,
+        roll_rate_rps,
+        ..Measurement::default()
+    };
+    match t {
+        t if t < 2.0 => None,
+        t if (14.0..15.0).contains(&t) => None,
+        t if (42.0..42.4).contains(&t) => Some(tipped(2.0 * (t - 42.0), 2.0)),
+        t if (42.4..43.0).contains(&t) => Some(tipped(0.8, 0.0)),
+        _ => Some(rocking()),
+    }
+}
 
 /// The first tick (0-based) at which a change at `t_s` applies, at `rate_hz`.
 pub fn start_tick(t_s: f32, rate_hz: u32) -> u64 {
@@ -346,9 +387,26 @@ pub fn hash_detail(h: &mut Fnv1a64, out: &TickOutput) {
     h.write_f32(out.yaw_rate_rps);
 }
 
+/// Feeds what the balance did in one tick into `h`: the measurement (a presence byte, then its
+/// four values) and the levelling's correction.
+pub fn hash_balance(h: &mut Fnv1a64, out: &TickOutput) {
+    match &out.measurement {
+        Some(m) => {
+            h.write_u8(1);
+            for v in [m.roll_rad, m.pitch_rad, m.roll_rate_rps, m.pitch_rate_rps] {
+                h.write_f32(v);
+            }
+        }
+        None => h.write_u8(0),
+    }
+    write_v2(h, &out.levelling_rad);
+}
+
 /// What a run of the scenario produced.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Summary {
+    /// The IMU run ([`run_imu`]): its lines start with `imu_`.
+    pub imu: bool,
     /// The control rate, ticks per second.
     pub rate_hz: u32,
     /// Ticks run.
@@ -371,16 +429,17 @@ impl core::fmt::Display for Summary {
     /// The line-oriented report both the host and the M7 harness print (and `harness/run.sh`
     /// compares): `key=value` lines.
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        writeln!(f, "rate_hz={}", self.rate_hz)?;
-        writeln!(f, "ticks={}", self.ticks)?;
-        writeln!(f, "stream_hash={:016x}", self.stream_hash)?;
-        writeln!(f, "detail_hash={:016x}", self.detail_hash)?;
+        let p = if self.imu { "imu_" } else { "" };
+        writeln!(f, "{p}rate_hz={}", self.rate_hz)?;
+        writeln!(f, "{p}ticks={}", self.ticks)?;
+        writeln!(f, "{p}stream_hash={:016x}", self.stream_hash)?;
+        writeln!(f, "{p}detail_hash={:016x}", self.detail_hash)?;
         for (i, c) in self.checkpoints.iter().enumerate() {
-            writeln!(f, "checkpoint{i}={c:016x}")?;
+            writeln!(f, "{p}checkpoint{i}={c:016x}")?;
         }
-        writeln!(f, "rejected={}", self.rejected)?;
-        writeln!(f, "unreachable={}", self.unreachable)?;
-        write!(f, "clamped={}", self.clamped)
+        writeln!(f, "{p}rejected={}", self.rejected)?;
+        writeln!(f, "{p}unreachable={}", self.unreachable)?;
+        write!(f, "{p}clamped={}", self.clamped)
     }
 }
 
@@ -411,23 +470,47 @@ pub fn run<F>(body: &mut Body, rate_hz: u32, on_tick: F) -> Result<Summary, Scen
 where
     F: FnMut(u64, &TickOutput),
 {
-    run_with(body, rate_hz, |b, dt, c| b.tick(dt, c), on_tick)
+    run_with(
+        body,
+        rate_hz,
+        false,
+        |b, dt, c, m| b.tick_measured(dt, c, m),
+        on_tick,
+    )
 }
 
-/// Runs the scenario on `body` at `rate_hz`, ticking through `tick(body, dt, command)` (which
-/// must call [`Body::tick`] once: the M7 harness wraps it in instruction-count markers) and
-/// calling `on_tick(tick, &output)` after every tick.
+/// Runs the scenario as [`run`] does, with the scripted attitude of [`imu_measurement`] handed
+/// to [`Body::tick_measured`] every tick: the IMU run.
+pub fn run_imu<F>(body: &mut Body, rate_hz: u32, on_tick: F) -> Result<Summary, ScenarioError>
+where
+    F: FnMut(u64, &TickOutput),
+{
+    run_with(
+        body,
+        rate_hz,
+        true,
+        |b, dt, c, m| b.tick_measured(dt, c, m),
+        on_tick,
+    )
+}
+
+/// Runs the scenario on `body` at `rate_hz`, ticking through `tick(body, dt, command,
+/// measurement)` (which must call [`Body::tick_measured`] once: the M7 harness wraps it in
+/// instruction-count markers) and calling `on_tick(tick, &output)` after every tick. With `imu`
+/// the measurement is [`imu_measurement`]'s, else none, and the tick also hashes what the
+/// balance did (the measurement and the levelling's correction, after the rest).
 ///
 /// Tick `k` (from 0) runs the last [`SCENARIO`] change whose [`start_tick`] is ≤ `k`, with
 /// `dt = 1 / rate_hz`, for [`ticks`]`(rate_hz)` ticks.
 pub fn run_with<T, F>(
     body: &mut Body,
     rate_hz: u32,
+    imu: bool,
     mut tick: T,
     mut on_tick: F,
 ) -> Result<Summary, ScenarioError>
 where
-    T: FnMut(&mut Body, f32, &Command) -> TickOutput,
+    T: FnMut(&mut Body, f32, &Command, Option<&Measurement>) -> TickOutput,
     F: FnMut(u64, &TickOutput),
 {
     if rate_hz < min_rate_hz() {
@@ -438,6 +521,7 @@ where
     let mut stream = Fnv1a64::new();
     let mut detail = Fnv1a64::new();
     let mut summary = Summary {
+        imu,
         rate_hz,
         ticks: 0,
         stream_hash: 0,
@@ -458,9 +542,17 @@ where
             command = *c;
             next += 1;
         }
-        let out = tick(body, dt, &command);
+        let measurement = if imu {
+            imu_measurement(k, rate_hz)
+        } else {
+            None
+        };
+        let out = tick(body, dt, &command, measurement.as_ref());
         hash_joints(&mut stream, &out);
         hash_detail(&mut detail, &out);
+        if imu {
+            hash_balance(&mut detail, &out);
+        }
         summary.ticks += 1;
         summary.rejected += u64::from(out.error.is_some());
         summary.unreachable += out.feet.iter().filter(|f| !f.reachable).count() as u64;

@@ -2,7 +2,7 @@ extern crate std;
 use std::println;
 
 use super::*;
-use quadwalk_core::RobotConfig;
+use quadwalk_core::{BodyState, RobotConfig};
 
 #[test]
 fn fnv1a64_matches_reference_vectors() {
@@ -30,11 +30,16 @@ fn the_table_is_ordered_and_only_the_marked_entries_are_invalid() {
     }
 }
 
-fn host_run() -> (Summary, [bool; 6], [bool; 7]) {
+fn host_run() -> (Summary, [bool; 7], [bool; 7]) {
+    host_run_with(false)
+}
+
+fn host_run_with(imu: bool) -> (Summary, [bool; 7], [bool; 7]) {
     let mut body = Body::new(RobotConfig::SEED).unwrap();
-    let mut states = [false; 6];
+    let mut states = [false; 7];
     let mut gaits = [false; 7];
-    let summary = run(&mut body, DEFAULT_RATE_HZ, |_, out| {
+    let tick = |b: &mut Body, dt, c: &_, m: Option<&_>| b.tick_measured(dt, c, m);
+    let summary = run_with(&mut body, DEFAULT_RATE_HZ, imu, tick, |_, out| {
         states[usize::from(out.state.kind())] = true;
         let g = Gait::NAMED.iter().position(|g| *g == out.gait).unwrap_or(6);
         gaits[g] = true;
@@ -51,7 +56,9 @@ fn host_run() -> (Summary, [bool; 6], [bool; 7]) {
 fn the_scenario_covers_every_state_and_the_asked_gaits_and_rejects_the_invalid_commands() {
     let (s, states, gaits) = host_run();
     assert_eq!(s.ticks, 6000);
-    assert!(states.iter().all(|v| *v), "states visited: {states:?}");
+    // Every state but Fallen, which needs a measurement.
+    assert!(states[..6].iter().all(|v| *v), "states visited: {states:?}");
+    assert!(!states[6]);
     // walk, trot, jack-sparrow, bound, custom
     for g in [0, 1, 4, 5, 6] {
         assert!(gaits[g], "gait {g} never ran: {gaits:?}");
@@ -59,8 +66,65 @@ fn the_scenario_covers_every_state_and_the_asked_gaits_and_rejects_the_invalid_c
     // 31.0 s .. 32.5 s is invalid: 150 ticks at 100 Hz.
     assert_eq!(s.rejected, 150);
     // The host hash, for the record (`--nocapture` shows it; harness/run.sh compares it with
-    // the M7's). It is not pinned here: a deliberate change to the core changes it.
+    // the M7's).
     println!("host summary:\n{s}");
+}
+
+#[test]
+fn without_a_measurement_the_core_runs_exactly_as_before_the_balance() {
+    // Pinned when the balance (Body::tick_measured) was added: the open-loop run's hashes
+    // from the core just before it. A deliberate change of the open-loop core changes them;
+    // update them then, and say so in the commit.
+    let (s, _, _) = host_run();
+    assert_eq!(s.stream_hash, 0xa17e_800b_7552_64f3, "{s}");
+    assert_eq!(s.detail_hash, 0x3b37_3af3_c0f2_12c5, "{s}");
+}
+
+#[test]
+fn the_imu_run_levels_falls_stands_up_again_and_hashes_the_same_twice() {
+    let mut body = Body::new(RobotConfig::SEED).unwrap();
+    let rate = DEFAULT_RATE_HZ;
+    let mut fallen_at = None;
+    let mut stood_up_at = None;
+    let mut largest_level = 0.0f32;
+    let mut faded = false;
+    let mut last_state = None;
+    let a = run_imu(&mut body, rate, |k, out| {
+        let t = k as f32 / rate as f32;
+        largest_level = largest_level.max(out.levelling_rad.norm());
+        if (14.5..15.0).contains(&t) && out.levelling_rad.norm() < 0.02 {
+            faded = true;
+        }
+        if out.state == BodyState::Fallen && fallen_at.is_none() {
+            fallen_at = Some(t);
+        }
+        if last_state == Some(BodyState::Fallen) && out.state != BodyState::Fallen {
+            stood_up_at = Some(t);
+        }
+        last_state = Some(out.state);
+        assert!(out.stability_margin_m.is_finite());
+    })
+    .unwrap();
+    assert!(a.imu && a.ticks == 6000);
+    // The levelling reached its limits (the scripted slope does not answer it) and faded out
+    // while the IMU was lost.
+    assert!(largest_level > 0.15, "{largest_level}");
+    assert!(faded);
+    // The fall is caught on the way over (the look-ahead), before 0.4 rad is reached at 42.2 s.
+    let fallen_at = fallen_at.expect("no fall detected");
+    assert!((42.0..42.2).contains(&fallen_at), "fell at {fallen_at}");
+    // Upright from 43 s, standing commanded from 44 s: up again then, not before.
+    let stood_up_at = stood_up_at.expect("never stood up");
+    assert!(
+        (44.0..44.1).contains(&stood_up_at),
+        "stood up at {stood_up_at}"
+    );
+    let (b, states, _) = host_run_with(true);
+    assert_eq!(a, b);
+    assert!(states.iter().all(|v| *v), "states visited: {states:?}");
+    let (open_loop, _, _) = host_run();
+    assert_ne!(a.stream_hash, open_loop.stream_hash);
+    println!("host IMU summary:\n{a}");
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! The quadwalk scenario on an emulated Cortex-M7 (QEMU `mps2-an500`).
 //!
 //! Runs [`quadwalk_scenario::run_with`] on `Body::new(RobotConfig::SEED)` at the default rate,
-//! prints the [`quadwalk_scenario::Summary`] (the same lines as the host's
+//! open loop and then with the scripted IMU, and prints both [`quadwalk_scenario::Summary`]s
+//! (the same lines as the host's
 //! `cargo run -p quadwalk-scenario --example host_hash`) over semihosting and exits with
 //! success; any failure (config rejected, panic, fault) exits with failure.
 //!
@@ -22,7 +23,7 @@ use cortex_m::peripheral::scb::FpuAccessMode;
 use cortex_m_rt::{ExceptionFrame, entry, exception};
 use cortex_m_semihosting::{debug, hprintln};
 use panic_semihosting as _;
-use quadwalk_core::{Body, Command, RobotConfig, TickOutput};
+use quadwalk_core::{Body, Command, Measurement, RobotConfig, TickOutput};
 
 /// Empty marker pairs run before the scenario, to measure the markers' own instructions.
 const CALIBRATION_RUNS: u32 = 16;
@@ -42,11 +43,16 @@ fn qw_mark_end() {
     cortex_m::asm::dsb();
 }
 
-/// One measured tick: exactly `Body::tick` between the markers.
+/// One measured tick: exactly `Body::tick_measured` between the markers.
 #[inline(never)]
-fn measured_tick(body: &mut Body, dt: f32, command: &Command) -> TickOutput {
+fn measured_tick(
+    body: &mut Body,
+    dt: f32,
+    command: &Command,
+    measurement: Option<&Measurement>,
+) -> TickOutput {
     qw_mark_begin();
-    let out = body.tick(dt, command);
+    let out = body.tick_measured(dt, command, measurement);
     qw_mark_end();
     out
 }
@@ -71,16 +77,24 @@ fn main() -> ! {
         measured_nothing();
     }
     let status = match Body::new(RobotConfig::SEED) {
-        Ok(mut body) => {
+        Ok(body) => {
             let rate = quadwalk_scenario::DEFAULT_RATE_HZ;
             let trace = |k: u64, out: &TickOutput| {
                 if cfg!(feature = "trace") {
                     hprintln!("{}", quadwalk_scenario::TraceLine(k, out));
                 }
             };
-            match quadwalk_scenario::run_with(&mut body, rate, measured_tick, trace) {
-                Ok(summary) => {
+            // Open loop (traced), then the IMU run: both summaries, in the host's order.
+            let open_loop =
+                quadwalk_scenario::run_with(&mut body.clone(), rate, false, measured_tick, trace);
+            let imu = open_loop.and_then(|s| {
+                quadwalk_scenario::run_with(&mut body.clone(), rate, true, measured_tick, |_, _| {})
+                    .map(|i| (s, i))
+            });
+            match imu {
+                Ok((summary, imu)) => {
                     hprintln!("{}", summary);
+                    hprintln!("{}", imu);
                     debug::EXIT_SUCCESS
                 }
                 Err(e) => {

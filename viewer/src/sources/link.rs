@@ -611,6 +611,8 @@ mod tests {
             overruns: 0,
             reset: quadwalk_link::ResetReason::PowerOn,
             bus: quadwalk_link::BusCounters::default(),
+            imu: None,
+            imu_status: quadwalk_link::ImuStatus::Absent,
             tick: body.tick(0.01, &quadwalk_core::Command::STAND),
         }))
     }

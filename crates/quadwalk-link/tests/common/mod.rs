@@ -7,12 +7,13 @@
 #![allow(dead_code, reason = "each test file uses part of this module")]
 
 use quadwalk_core::{
-    Body, BodyState, Command, CommandError, Gait, Input, Joint, LegId, Mode, RobotConfig, Steering,
-    SteeringError, TickOutput,
+    Body, BodyState, Command, CommandError, Gait, Input, Joint, LegId, Measurement, Mode,
+    RobotConfig, Steering, SteeringError, TickOutput,
 };
 use quadwalk_link::{
     Action, BusCounters, BusError, BusOp, DecodeError, Decoder, Event, Fault, HostMessage,
-    MAX_FRAME, Phase, Rejection, Report, Request, ResetReason, Telemetry, encode,
+    ImuError, ImuSample, ImuStatus, MAX_FRAME, Phase, Rejection, Report, Request, ResetReason,
+    Telemetry, encode,
 };
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -126,7 +127,7 @@ pub fn reset_reason_kind(r: ResetReason) -> usize {
     }
 }
 
-pub const EVENTS: usize = 8;
+pub const EVENTS: usize = 11;
 pub fn event_kind(e: Event) -> usize {
     match e {
         Event::Attached => 0,
@@ -137,6 +138,9 @@ pub fn event_kind(e: Event) -> usize {
         Event::Disarmed => 5,
         Event::Calibrating => 6,
         Event::Boot(_) => 7,
+        Event::Fall => 8,
+        Event::ImuLost(_) => 9,
+        Event::ImuOk => 10,
     }
 }
 
@@ -168,7 +172,7 @@ pub fn mode_kind(m: Mode) -> usize {
     }
 }
 
-pub const BODY_STATES: usize = 6;
+pub const BODY_STATES: usize = 7;
 pub fn body_state_kind(s: BodyState) -> usize {
     usize::from(s.kind())
 }
@@ -297,6 +301,11 @@ pub fn all_events() -> Vec<Event> {
     ];
     events.extend(all_faults().into_iter().map(Event::Fault));
     events.extend(ALL_RESET_REASONS.map(Event::Boot));
+    events.extend([Event::Fall, Event::ImuOk]);
+    events.extend(all_imu_statuses().into_iter().filter_map(|s| match s {
+        ImuStatus::Lost(e) => Some(Event::ImuLost(e)),
+        _ => None,
+    }));
     events
 }
 
@@ -423,8 +432,30 @@ pub fn telemetry(step: u64, phase: Phase, mode: Mode, tick: TickOutput) -> Repor
         overruns: (step % 3) as u32,
         reset: ALL_RESET_REASONS[(step % RESET_REASONS as u64) as usize],
         bus: counters(step as u32),
+        imu: imu_sample(step),
+        imu_status: all_imu_statuses()[(step % 5) as usize],
         tick,
     })
+}
+
+/// A sample every other step (none on odd steps), its values from `step`.
+pub fn imu_sample(step: u64) -> Option<ImuSample> {
+    let v = step as f32 * 0.001;
+    step.is_multiple_of(2).then_some(ImuSample {
+        gyro_rad_s: [v, -v, 2.0 * v],
+        accel_m_s2: [0.1 * v, -0.2, 9.80665],
+    })
+}
+
+/// Every IMU status, each IMU error once.
+pub fn all_imu_statuses() -> [ImuStatus; 5] {
+    [
+        ImuStatus::Absent,
+        ImuStatus::Ok,
+        ImuStatus::Lost(ImuError::NotFound),
+        ImuStatus::Lost(ImuError::Bus(BusError::Timeout)),
+        ImuStatus::Lost(ImuError::Implausible),
+    ]
 }
 
 /// Every report variant: each rejection, each event, telemetry in every phase and mode, and
@@ -525,6 +556,18 @@ pub fn walk_ticks() -> Vec<TickOutput> {
     for (n, command, dt) in script {
         for _ in 0..n {
             ticks.push(body.tick(dt, &command));
+        }
+    }
+    // With a measured attitude: walking up a slope (levelling), then a fall.
+    let walking = command(walk, Gait::Walk, Mode::Walk);
+    for (n, roll_rad, pitch_rad) in [(100, 0.02, 0.1), (60, 0.6, 0.1)] {
+        let m = Measurement {
+            roll_rad,
+            pitch_rad,
+            ..Measurement::default()
+        };
+        for _ in 0..n {
+            ticks.push(body.tick_measured(DT, &walking, Some(&m)));
         }
     }
     ticks

@@ -1,0 +1,382 @@
+//! Balance: what the body does with a measured attitude.
+//!
+//! The robot application turns IMU samples into an attitude estimate ([`crate::Attitude`]) and
+//! hands it to [`crate::Body::tick_measured`] as a [`Measurement`]. With it the body
+//!
+//! - **levels itself**: an integral controller turns the body in the footprint frame (the plane
+//!   of its feet) until the measured roll and pitch equal the commanded ones (the posture
+//!   inputs), within the posture limits ([`crate::PostureLimits`]). On a slope the feet stay on
+//!   the slope and the body turns level above them ([`Levelling`]);
+//! - **projects its COM along the measured gravity** onto the plane of its feet, so the COM
+//!   compensation and the stability margin it reports are the ones the ground sees, not the
+//!   ones of a robot on flat ground;
+//! - **detects a fall**: a measured tilt beyond [`BalanceParams::fall_tilt_rad`] (now, or
+//!   [`BalanceParams::fall_lookahead_s`] ahead at the measured rates) stops it, moves every
+//!   servo to the safe crouch and reports [`crate::BodyState::Fallen`]. It stays there until it
+//!   has been upright for [`BalanceParams::upright_time_s`] and no motion is commanded.
+//!
+//! Without a measurement none of this runs and the body behaves exactly as it did before the
+//! balance existed; a levelling correction left from an IMU that stopped fades back to none at
+//! the levelling gain's rate.
+
+use crate::attitude::AttitudeGains;
+use nalgebra::{Vector2, Vector3};
+
+/// The attitude the robot measured this tick: its estimate of the body's (`base_link`'s) roll
+/// and pitch relative to gravity, REP-103 (roll about x, positive left side up; pitch about y,
+/// positive nose down), and their rates.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Measurement {
+    /// Roll, radians.
+    pub roll_rad: f32,
+    /// Pitch, radians.
+    pub pitch_rad: f32,
+    /// Roll rate, rad/s (the gyroscope's x; the Euler rate for small angles).
+    pub roll_rate_rps: f32,
+    /// Pitch rate, rad/s (the gyroscope's y; the Euler rate for small angles).
+    pub pitch_rate_rps: f32,
+}
+
+impl Measurement {
+    /// All four values are finite.
+    pub fn is_finite(&self) -> bool {
+        self.roll_rad.is_finite()
+            && self.pitch_rad.is_finite()
+            && self.roll_rate_rps.is_finite()
+            && self.pitch_rate_rps.is_finite()
+    }
+
+    /// The angle between the body's z axis and up, radians: `acos(cos roll · cos pitch)`.
+    pub fn tilt_rad(&self) -> f32 {
+        tilt(self.roll_rad, self.pitch_rad)
+    }
+
+    /// The tilt `lookahead_s` from now if the rates hold, radians.
+    pub fn tilt_ahead_rad(&self, lookahead_s: f32) -> f32 {
+        tilt(
+            self.roll_rad + self.roll_rate_rps * lookahead_s,
+            self.pitch_rad + self.pitch_rate_rps * lookahead_s,
+        )
+    }
+
+    /// Gravity's direction ("down", unit) on the body's axes.
+    pub fn down_in_body(&self) -> Vector3<f32> {
+        Measured::new(*self).down_in_body()
+    }
+}
+
+/// A measurement with the sines and cosines of its angles, computed once a tick: the tilt tests
+/// compare cosines (no arc cosine on the control path) and gravity's direction reuses them.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Measured {
+    pub(crate) m: Measurement,
+    sin_roll: f32,
+    cos_roll: f32,
+    sin_pitch: f32,
+    cos_pitch: f32,
+}
+
+impl Measured {
+    pub(crate) fn new(m: Measurement) -> Measured {
+        let (sin_roll, cos_roll) = libm::sincosf(m.roll_rad);
+        let (sin_pitch, cos_pitch) = libm::sincosf(m.pitch_rad);
+        Measured {
+            m,
+            sin_roll,
+            cos_roll,
+            sin_pitch,
+            cos_pitch,
+        }
+    }
+
+    /// The cosine of the tilt: `cos roll · cos pitch`.
+    pub(crate) fn cos_tilt(&self) -> f32 {
+        self.cos_roll * self.cos_pitch
+    }
+
+    /// The cosine of the tilt `lookahead_s` ahead at the measured rates; 1 (no tilt) without
+    /// computing it when neither angle then exceeds `within_rad`, as a caller does that knows
+    /// the tilt it tests for cannot be reached within it (`cos² within_rad` is above its
+    /// cosine: `cos a · cos b ≥ cos² max(|a|, |b|)`).
+    pub(crate) fn cos_tilt_ahead(&self, lookahead_s: f32, within_rad: f32) -> f32 {
+        let m = &self.m;
+        let roll = m.roll_rad + m.roll_rate_rps * lookahead_s;
+        let pitch = m.pitch_rad + m.pitch_rate_rps * lookahead_s;
+        if libm::fabsf(roll) <= within_rad && libm::fabsf(pitch) <= within_rad {
+            return 1.0;
+        }
+        libm::cosf(roll) * libm::cosf(pitch)
+    }
+
+    /// [`Measurement::down_in_body`] from the stored sines and cosines.
+    pub(crate) fn down_in_body(&self) -> Vector3<f32> {
+        Vector3::new(
+            self.sin_pitch,
+            -self.cos_pitch * self.sin_roll,
+            -self.cos_pitch * self.cos_roll,
+        )
+    }
+}
+
+fn tilt(roll: f32, pitch: f32) -> f32 {
+    let c = libm::cosf(roll) * libm::cosf(pitch);
+    libm::acosf(crate::fpu::clamp(c, -1.0, 1.0))
+}
+
+/// The balance's gains and limits (the robot file's `[balance]` table).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BalanceParams {
+    /// Level the body when a measurement is given (default true).
+    pub levelling: bool,
+    /// The levelling's integral gain, 1/s: the correction turns at this many radians per second
+    /// per radian of attitude error. Default 2: a slope is levelled in about 0.5 s (time
+    /// constant), slow beside the servos (about 0.1 s) so the loop stays stable, quick beside a
+    /// walk up a hill.
+    pub level_gain_per_s: f32,
+    /// A measured tilt beyond this is a fall, radians. Default 0.40 (23°, the physics' own fall
+    /// rule): beyond what the posture limits can level, short of what the feet can hold.
+    pub fall_tilt_rad: f32,
+    /// The fall test also looks this far ahead at the measured rates, seconds (default 0.1):
+    /// a robot toppling fast is caught before it gets there.
+    pub fall_lookahead_s: f32,
+    /// After a fall, the robot is upright again below this tilt, radians (default 0.17, 10°).
+    pub upright_tilt_rad: f32,
+    /// How long it must stay upright before it may stand up again, seconds (default 1).
+    pub upright_time_s: f32,
+    /// The safe crouch's body height above the feet, metres (default 0.09): low, legs folded,
+    /// feet at their neutral points.
+    pub crouch_height_m: f32,
+    /// The attitude filter's gains (the robot application runs the filter).
+    pub attitude: AttitudeGains,
+}
+
+impl BalanceParams {
+    /// The defaults above.
+    pub const DEFAULT: BalanceParams = BalanceParams {
+        levelling: true,
+        level_gain_per_s: 2.0,
+        fall_tilt_rad: 0.40,
+        fall_lookahead_s: 0.1,
+        upright_tilt_rad: 0.17,
+        upright_time_s: 1.0,
+        crouch_height_m: 0.09,
+        attitude: AttitudeGains::DEFAULT,
+    };
+
+    /// True when every value is in range (finite; gains and limits positive; the upright tilt
+    /// below the fall tilt; the filter's gains not negative).
+    pub fn is_valid(&self) -> bool {
+        let positive = |v: f32| v.is_finite() && v > 0.0;
+        let a = &self.attitude;
+        positive(self.level_gain_per_s)
+            && positive(self.fall_tilt_rad)
+            && self.fall_tilt_rad < core::f32::consts::FRAC_PI_2
+            && self.fall_lookahead_s.is_finite()
+            && self.fall_lookahead_s >= 0.0
+            && positive(self.upright_tilt_rad)
+            && self.upright_tilt_rad < self.fall_tilt_rad
+            && self.upright_time_s.is_finite()
+            && self.upright_time_s >= 0.0
+            && positive(self.crouch_height_m)
+            && a.kp.is_finite()
+            && a.kp >= 0.0
+            && a.ki.is_finite()
+            && a.ki >= 0.0
+            && positive(a.accel_gate)
+            && positive(a.gravity_m_s2)
+    }
+}
+
+impl Default for BalanceParams {
+    fn default() -> Self {
+        BalanceParams::DEFAULT
+    }
+}
+
+/// The levelling correction: the roll and pitch (radians) the body turns in the footprint frame
+/// on top of the posture inputs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Levelling {
+    correction: Vector2<f32>,
+}
+
+/// A correction below this (radians) that is fading out is none: the body is upright again
+/// and takes the exact path it takes without balance.
+const FADED_RAD: f32 = 1e-4;
+
+impl Levelling {
+    /// No correction.
+    pub const NONE: Levelling = Levelling {
+        correction: Vector2::new(0.0, 0.0),
+    };
+
+    /// The correction, `(roll, pitch)` radians.
+    pub fn correction(&self) -> Vector2<f32> {
+        self.correction
+    }
+
+    /// One step of `dt` seconds. With a measurement, the correction integrates the error
+    /// between the `wanted` and the measured attitude (`(roll, pitch)`, radians) at `gain`
+    /// 1/s and is held within `±limit` less the posture input `posture` (so input and
+    /// correction together stay within the limits); without one it fades back to none at the
+    /// same rate.
+    pub fn update(
+        &mut self,
+        measured: Option<&Measurement>,
+        wanted: Vector2<f32>,
+        limit: Vector2<f32>,
+        gain: f32,
+        dt: f32,
+    ) {
+        let k = crate::fpu::clamp(gain * dt, 0.0, 1.0);
+        match measured {
+            Some(m) => {
+                let error = wanted - Vector2::new(m.roll_rad, m.pitch_rad);
+                let c = self.correction + error * k;
+                let room = |limit: f32, input: f32| {
+                    let lo = -limit - input;
+                    let hi = limit - input;
+                    (lo.min(0.0), hi.max(0.0))
+                };
+                let (rlo, rhi) = room(limit.x, wanted.x);
+                let (plo, phi) = room(limit.y, wanted.y);
+                self.correction = Vector2::new(
+                    crate::fpu::clamp(c.x, rlo, rhi),
+                    crate::fpu::clamp(c.y, plo, phi),
+                );
+            }
+            None => {
+                if self.correction == Vector2::zeros() {
+                    return;
+                }
+                self.correction *= 1.0 - k;
+                if libm::fabsf(self.correction.x) < FADED_RAD
+                    && libm::fabsf(self.correction.y) < FADED_RAD
+                {
+                    self.correction = Vector2::zeros();
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn level(roll: f32, pitch: f32) -> Measurement {
+        Measurement {
+            roll_rad: roll,
+            pitch_rad: pitch,
+            ..Measurement::default()
+        }
+    }
+
+    #[test]
+    fn tilt_and_down_agree_with_the_angles() {
+        let m = level(0.3, 0.0);
+        assert!((m.tilt_rad() - 0.3).abs() < 1e-6);
+        let d = m.down_in_body();
+        // Rolled left side up: down leans toward the body's −y... and the body's z.
+        assert!((d.norm() - 1.0).abs() < 1e-6);
+        assert!((d.y + libm::sinf(0.3)).abs() < 1e-6 && d.x.abs() < 1e-7);
+        let p = level(0.0, 0.2);
+        // Nose down: down has a forward component.
+        assert!((p.down_in_body().x - libm::sinf(0.2)).abs() < 1e-6);
+        let ahead = Measurement {
+            roll_rate_rps: 1.0,
+            ..level(0.1, 0.0)
+        };
+        assert!((ahead.tilt_ahead_rad(0.1) - 0.2).abs() < 1e-6);
+    }
+
+    #[test]
+    fn levelling_converges_on_a_constant_slope_and_stays_within_the_limits() {
+        // A 0.15 rad pitched ground: measured = ground + correction.
+        let mut l = Levelling::NONE;
+        let limit = Vector2::new(0.2, 0.2);
+        for _ in 0..300 {
+            let c = l.correction();
+            let m = level(0.05 + c.x, 0.15 + c.y);
+            l.update(Some(&m), Vector2::zeros(), limit, 2.0, 0.01);
+        }
+        assert!(
+            (l.correction().x + 0.05).abs() < 1e-3,
+            "{:?}",
+            l.correction()
+        );
+        assert!(
+            (l.correction().y + 0.15).abs() < 1e-3,
+            "{:?}",
+            l.correction()
+        );
+        // A slope beyond the limits: held at the limit.
+        for _ in 0..300 {
+            let c = l.correction();
+            l.update(
+                Some(&level(0.0, 0.5 + c.y)),
+                Vector2::zeros(),
+                limit,
+                2.0,
+                0.01,
+            );
+        }
+        assert!((l.correction().y + 0.2).abs() < 1e-6);
+        // A posture input takes its share of the limit.
+        for _ in 0..300 {
+            let c = l.correction();
+            l.update(
+                Some(&level(0.0, 0.5 + c.y)),
+                Vector2::new(0.0, -0.1),
+                limit,
+                2.0,
+                0.01,
+            );
+        }
+        assert!((l.correction().y + 0.1).abs() < 1e-6);
+    }
+
+    #[test]
+    fn without_a_measurement_the_correction_fades_to_exactly_none() {
+        let mut l = Levelling::NONE;
+        l.update(
+            Some(&level(0.1, -0.1)),
+            Vector2::zeros(),
+            Vector2::new(0.2, 0.2),
+            2.0,
+            0.05,
+        );
+        assert!(l.correction() != Vector2::zeros());
+        for _ in 0..1000 {
+            l.update(None, Vector2::zeros(), Vector2::new(0.2, 0.2), 2.0, 0.01);
+        }
+        assert_eq!(l.correction(), Vector2::zeros());
+    }
+
+    #[test]
+    fn the_defaults_are_valid_and_bad_values_are_not() {
+        assert!(BalanceParams::DEFAULT.is_valid());
+        let bad = [
+            BalanceParams {
+                level_gain_per_s: 0.0,
+                ..BalanceParams::DEFAULT
+            },
+            BalanceParams {
+                upright_tilt_rad: 0.5,
+                ..BalanceParams::DEFAULT
+            },
+            BalanceParams {
+                fall_lookahead_s: f32::NAN,
+                ..BalanceParams::DEFAULT
+            },
+            BalanceParams {
+                crouch_height_m: -0.1,
+                ..BalanceParams::DEFAULT
+            },
+        ];
+        for b in bad {
+            assert!(!b.is_valid(), "{b:?}");
+        }
+    }
+}
