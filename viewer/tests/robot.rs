@@ -175,6 +175,7 @@ fn a_script_on_the_virtual_robot_on_the_physics_commands_what_the_direct_physics
         physics: Some(quadwalk_virtual::PhysicsOptions {
             robot: files,
             params: quadwalk_physics::PhysicsParams::default(),
+            imu: true,
         }),
         ..Options::default()
     })

@@ -134,11 +134,17 @@ pub struct BalanceParams {
     /// constant), slow beside the servos (about 0.1 s) so the loop stays stable, quick beside a
     /// walk up a hill.
     pub level_gain_per_s: f32,
+    /// The time constant the COM's projection follows the measured gravity with, seconds
+    /// (default 0.5): the ground's slope counts, the gait's rocking does not (projecting along
+    /// the rocking made the COM compensation rock the body harder, on the physics).
+    pub gravity_filter_s: f32,
     /// A measured tilt beyond this is a fall, radians. Default 0.40 (23°, the physics' own fall
     /// rule): beyond what the posture limits can level, short of what the feet can hold.
     pub fall_tilt_rad: f32,
-    /// The fall test also looks this far ahead at the measured rates, seconds (default 0.1):
-    /// a robot toppling fast is caught before it gets there.
+    /// Beyond half the fall tilt, the fall test also looks this far ahead at the measured
+    /// rates, seconds (default 0.1): a robot toppling fast is caught before it gets there.
+    /// (Nearer upright the gyroscope's spikes at footfalls, 3 rad/s on the physics, would
+    /// make falls of a walk.)
     pub fall_lookahead_s: f32,
     /// After a fall, the robot is upright again below this tilt, radians (default 0.17, 10°).
     pub upright_tilt_rad: f32,
@@ -156,6 +162,7 @@ impl BalanceParams {
     pub const DEFAULT: BalanceParams = BalanceParams {
         levelling: true,
         level_gain_per_s: 2.0,
+        gravity_filter_s: 0.5,
         fall_tilt_rad: 0.40,
         fall_lookahead_s: 0.1,
         upright_tilt_rad: 0.17,
@@ -170,6 +177,7 @@ impl BalanceParams {
         let positive = |v: f32| v.is_finite() && v > 0.0;
         let a = &self.attitude;
         positive(self.level_gain_per_s)
+            && positive(self.gravity_filter_s)
             && positive(self.fall_tilt_rad)
             && self.fall_tilt_rad < core::f32::consts::FRAC_PI_2
             && self.fall_lookahead_s.is_finite()

@@ -529,6 +529,12 @@ pub struct Body {
     cos_upright_tilt: f32,
     /// Roll and pitch both within this cannot make a fall's tilt: `acos √cos_fall_tilt`.
     fall_free_rad: f32,
+    /// The cosine of half the fall tilt: the look-ahead applies beyond it.
+    cos_half_fall_tilt: f32,
+    /// Gravity's direction in the footprint frame, low-passed over
+    /// [`crate::BalanceParams::gravity_filter_s`]: the ground's slope, which the COM is
+    /// projected along, without the gait's rocking. `None` without a measurement.
+    gravity: Option<Vector3<f32>>,
     tick: u64,
 }
 
@@ -571,13 +577,15 @@ impl Body {
             level: Levelling::NONE,
             measured: None,
             cos_fall_tilt: libm::cosf(config.balance.fall_tilt_rad),
+            cos_half_fall_tilt: libm::cosf(0.5 * config.balance.fall_tilt_rad),
             fall_free_rad: libm::acosf(crate::fpu::sqrtf(libm::cosf(config.balance.fall_tilt_rad))),
             cos_upright_tilt: libm::cosf(config.balance.upright_tilt_rad),
+            gravity: None,
             tick: 0,
         };
         body.set_gait(Gait::Walk);
         // Seed the COM estimate with the standing pose.
-        body.com_ground = body.output(None).com_ground_m;
+        body.com_ground = body.output(0.0, None).com_ground_m;
         Ok(body)
     }
 
@@ -658,7 +666,7 @@ impl Body {
         if dt > 0.0 {
             self.shift = self.compensation_shift(dt);
         }
-        let mut out = self.output(error);
+        let mut out = self.output(dt, error);
         out.ground_speed_mps = ground_speed_mps;
         out.yaw_rate_rps = yaw_rate_rps;
         self.com_ground = out.com_ground_m;
@@ -777,8 +785,9 @@ impl Body {
         }
     }
 
-    /// A measured tilt beyond the fall limit, now or a look-ahead away, while the body stands
-    /// or walks on its feet.
+    /// A measured tilt beyond the fall limit (now, or a look-ahead away once beyond half of
+    /// it: the rates' spikes at footfalls do not count near upright) while the body stands or
+    /// walks on its feet.
     fn has_fallen(&self) -> bool {
         let on_feet = matches!(
             self.state,
@@ -787,8 +796,10 @@ impl Body {
         let lookahead_s = self.config.balance.fall_lookahead_s;
         on_feet
             && self.measured.is_some_and(|m| {
-                m.cos_tilt() < self.cos_fall_tilt
-                    || m.cos_tilt_ahead(lookahead_s, self.fall_free_rad) < self.cos_fall_tilt
+                let cos_tilt = m.cos_tilt();
+                cos_tilt < self.cos_fall_tilt
+                    || (cos_tilt < self.cos_half_fall_tilt
+                        && m.cos_tilt_ahead(lookahead_s, self.fall_free_rad) < self.cos_fall_tilt)
             })
     }
 
@@ -1051,8 +1062,9 @@ impl Body {
         target(0) - unshifted
     }
 
-    /// Posture, IK, servo mapping, FK, COM and stability for the current state.
-    fn output(&mut self, error: Option<CommandError>) -> TickOutput {
+    /// Posture, IK, servo mapping, FK, COM and stability for the current state, `dt` after
+    /// the last.
+    fn output(&mut self, dt: f32, error: Option<CommandError>) -> TickOutput {
         let mut legs = [NO_LEG; 4];
         let mut feet = [FootState::REST; 4];
         let servo_deg = match &self.state {
@@ -1070,12 +1082,17 @@ impl Body {
                 pose
             }
         };
-        // Gravity's direction in the footprint frame, from the measured attitude; none when the
-        // body lies too far over for a projection onto its feet's plane to mean anything.
-        let down = self
-            .measured
-            .map(|m| pose.footprint_from_body.rotation * m.down_in_body())
-            .filter(|d| d.z < -MIN_DOWN_Z);
+        self.gravity = match (&self.measured, self.gravity) {
+            (Some(m), previous) => {
+                let now = pose.footprint_from_body.rotation * m.down_in_body();
+                let k = crate::fpu::clamp(dt / self.config.balance.gravity_filter_s, 0.0, 1.0);
+                Some(previous.map_or(now, |g| g + (now - g) * k))
+            }
+            (None, _) => None,
+        };
+        // None when the body lies too far over for a projection onto its feet's plane to mean
+        // anything.
+        let down = self.gravity.filter(|d| d.z < -MIN_DOWN_Z);
         let balance = balance(&self.config, &pose, &legs, &feet, down.as_ref());
         let world_from_footprint = self.odometry.world_from_footprint();
         TickOutput {

@@ -33,5 +33,5 @@ pub use physics::{
 };
 pub use servo::{angle_from_pulse, rad_per_us};
 pub use terrain::{Feature, RoughPatch, Terrain, TerrainError};
-pub use trial::{DIRECTIONS, Rig, Trial, pulses_of, walking};
+pub use trial::{DIRECTIONS, Rig, TiltStats, Trial, pulses_of, walking};
 pub use verdict::{ContactStats, FallReason, FallRule, Judge, Track, Verdict};

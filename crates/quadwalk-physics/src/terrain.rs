@@ -1,9 +1,11 @@
 //! The ground: flat, or flat up to a line and then a slope, a step or a seeded rough patch.
 //!
 //! A [`Terrain`] lies along a direction (`direction_rad` from the world's x axis, about z):
-//! the robot starts at the origin on flat ground at z = 0, and the feature begins `start_m`
-//! ahead of it along that direction, across the whole width of the world (a rough patch: across
-//! its `width_m`, centred on the line through the origin).
+//! the ground is flat at z = 0 up to the start line and the feature begins `start_m` from the
+//! origin along that direction (ahead of the robot; behind it when negative, so that the robot
+//! starts on the feature), across the whole width of the world (a rough patch: across its
+//! `width_m`, centred on the line through the origin). The robot starts at the origin, on the
+//! ground under its feet.
 
 use rapier3d::prelude::*;
 
@@ -91,7 +93,9 @@ pub struct Terrain {
     pub feature: Feature,
     /// The direction the feature lies in, rad from the world's x axis about z.
     pub direction_rad: f32,
-    /// The start line's distance from the origin along the direction, m.
+    /// The start line's distance from the origin along the direction, m: ahead of the robot,
+    /// or behind it when negative (the robot then starts on the feature, a slope's
+    /// `−start_m · tan angle` up).
     pub start_m: f32,
 }
 
@@ -116,7 +120,7 @@ pub enum TerrainError {
     )]
     Rough,
     /// The direction or start is not finite, or the start is beyond 40 m.
-    #[error("a terrain's direction and start must be finite, the start within 0 … 40 m")]
+    #[error("a terrain's direction and start must be finite, the start within −40 … 40 m")]
     Placement,
 }
 
@@ -128,9 +132,19 @@ impl Terrain {
         start_m: 0.0,
     };
 
+    /// A slope of `angle_rad` rising along `direction_rad` (falling when negative) that began
+    /// 3 m behind the robot: it starts on the slope, with room to walk on it every way.
+    pub fn slope_under(angle_rad: f32, direction_rad: f32) -> Terrain {
+        Terrain {
+            feature: Feature::Slope { angle_rad },
+            direction_rad,
+            start_m: -3.0,
+        }
+    }
+
     /// Checks the ranges (see [`TerrainError`]).
     pub fn validate(&self) -> Result<(), TerrainError> {
-        if !(self.direction_rad.is_finite() && (0.0..=40.0).contains(&self.start_m)) {
+        if !(self.direction_rad.is_finite() && (-40.0..=40.0).contains(&self.start_m)) {
             return Err(TerrainError::Placement);
         }
         match self.feature {

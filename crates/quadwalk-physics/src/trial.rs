@@ -147,6 +147,46 @@ impl Rig {
     }
 }
 
+/// The true body's tilt over part of a run ([`Trial::run_measuring_tilt`]), radians; all zero
+/// when nothing was measured.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TiltStats {
+    /// The mean roll and pitch: the body's attitude with the gait's rocking averaged out.
+    pub mean_attitude_rad: [f32; 2],
+    /// The mean attitude's tilt (`acos(cos roll · cos pitch)` of the means): how far from
+    /// level the body is held.
+    pub mean_attitude_tilt_rad: f32,
+    /// The mean tilt, rocking included.
+    pub mean_rad: f32,
+    /// The 95th percentile.
+    pub p95_rad: f32,
+    /// The largest.
+    pub max_rad: f32,
+}
+
+impl TiltStats {
+    /// Of `(tilt, roll, pitch)` samples.
+    fn of(samples: &[(f32, f32, f32)]) -> TiltStats {
+        if samples.is_empty() {
+            return TiltStats::default();
+        }
+        let n = samples.len();
+        let mean = |f: fn(&(f32, f32, f32)) -> f32| {
+            (samples.iter().map(|s| f64::from(f(s))).sum::<f64>() / n as f64) as f32
+        };
+        let (roll, pitch) = (mean(|s| s.1), mean(|s| s.2));
+        let mut tilts: Vec<f32> = samples.iter().map(|s| s.0).collect();
+        tilts.sort_by(f32::total_cmp);
+        TiltStats {
+            mean_attitude_rad: [roll, pitch],
+            mean_attitude_tilt_rad: (roll.cos() * pitch.cos()).clamp(-1.0, 1.0).acos(),
+            mean_rad: mean(|s| s.0),
+            p95_rad: tilts[(n * 95 / 100).min(n - 1)],
+            max_rad: tilts[n - 1],
+        }
+    }
+}
+
 /// Samples of feet against the core's gait (see [`ContactStats`]).
 #[derive(Clone, Copy, Debug, Default)]
 struct GaitCount {
@@ -299,6 +339,31 @@ impl Trial {
             }
         }
         self.verdict()
+    }
+
+    /// Runs `command` for `seconds` (stopping early once fallen) and measures the true body's
+    /// tilt from `settle_s` on (the levelling's work on a slope is judged after it settled).
+    pub fn run_measuring_tilt(
+        &mut self,
+        command: &Command,
+        seconds: f64,
+        settle_s: f64,
+    ) -> (Verdict, TiltStats) {
+        let ticks = (seconds / f64::from(self.dt_s)).round() as u64;
+        let settle = (settle_s / f64::from(self.dt_s)).round() as u64;
+        let mut samples = Vec::new();
+        for k in 0..ticks {
+            self.tick(command);
+            if self.rig.judge.fell().is_some() {
+                break;
+            }
+            if k >= settle {
+                let s = self.state();
+                let [roll, pitch, _] = s.roll_pitch_yaw();
+                samples.push((s.tilt_rad(), roll, pitch));
+            }
+        }
+        (self.verdict(), TiltStats::of(&samples))
     }
 
     /// The core's latest output.

@@ -47,6 +47,19 @@ pub struct Args {
     /// With --physics: the ground's friction coefficient [default: 0.8].
     #[arg(long, value_name = "MU", requires = "physics")]
     pub friction: Option<f32>,
+    /// With --physics: the robot stands on a slope of DEG degrees rising ahead of it (falling
+    /// when negative; at most 45).
+    #[arg(
+        long,
+        value_name = "DEG",
+        requires = "physics",
+        allow_hyphen_values = true
+    )]
+    pub slope: Option<f32>,
+    /// With --physics: fit no IMU (the board hands the robot application no readings, so it
+    /// runs open loop, as a robot without one).
+    #[arg(long, requires = "physics")]
+    pub no_imu: bool,
 }
 
 fn parse_fault(text: &str) -> Result<FaultWindow, String> {
@@ -108,9 +121,18 @@ pub fn options(args: &Args) -> Result<Options, Failure> {
             }
             params.ground_friction = mu;
         }
+        if let Some(deg) = args.slope {
+            if !(deg.is_finite() && deg.abs() <= 45.0) {
+                return Err(Failure::Usage(format!(
+                    "--slope must be in [-45, 45] degrees, not {deg}"
+                )));
+            }
+            params.terrain = quadwalk_physics::Terrain::slope_under(deg.to_radians(), 0.0);
+        }
         Some(crate::PhysicsOptions {
             robot: robot.clone(),
             params,
+            imu: !args.no_imu,
         })
     } else {
         None

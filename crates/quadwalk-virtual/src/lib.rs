@@ -18,9 +18,11 @@
 //! ## On the physics
 //! With [`Options::physics`] the board's outputs move a simulated robot
 //! ([`quadwalk_physics::Rig`]): after each control step, the pulses the board holds (and
-//! whether its outputs are on) drive the physics for one control period. The robot application
-//! cannot tell: its boot, watchdog, link and control loop run as on the Teensy, and a processor
-//! reset leaves the physical robot where it is. [`Status::physics`] has what it measured and the
+//! whether its outputs are on) drive the physics for one control period, and (with
+//! [`PhysicsOptions::imu`]) the simulated IMU's reading goes to the robot application before each
+//! step, as the firmware's MPU-6050 sample does. The robot application cannot tell: its boot,
+//! watchdog, link, balance and control loop run as on the Teensy, and a processor reset leaves
+//! the physical robot where it is. [`Status::physics`] has what it measured and the
 //! verdict so far.
 //!
 //! ## Use
@@ -95,6 +97,11 @@ pub struct PhysicsOptions {
     pub robot: quadwalk_model::Robot,
     /// Gravity, ground, servo model, IMU.
     pub params: quadwalk_physics::PhysicsParams,
+    /// The board has the IMU: before each control step it hands the robot application the
+    /// simulated IMU's mean over the last period ([`quadwalk_robot::Robot::measure`]), as the
+    /// firmware hands it its MPU-6050's sample, so the robot balances as the firmware would.
+    /// Without, the application gets no readings and runs open loop.
+    pub imu: bool,
 }
 
 /// What the physics measured after a control step, and the verdict so far.
@@ -264,9 +271,10 @@ impl VirtualRobot {
             let stop = Arc::clone(&stop);
             let status = Arc::clone(&status);
             let (config, settings) = (options.robot, options.settings);
+            let imu = options.physics.as_ref().is_some_and(|p| p.imu);
             std::thread::Builder::new()
                 .name("virtual-robot".into())
-                .spawn(move || run(robot, rig, port, &stop, &status, (config, settings)))
+                .spawn(move || run(robot, rig, imu, port, &stop, &status, (config, settings)))
                 .map_err(Error::Thread)?
         };
         Ok(VirtualRobot {
@@ -349,6 +357,7 @@ fn make_link(target: &Path, link: &Path) -> Result<(), Error> {
 fn run(
     mut robot: Robot<SimBus>,
     mut rig: Option<quadwalk_physics::Rig>,
+    imu: bool,
     mut port: Box<dyn Port>,
     stop: &AtomicBool,
     status: &Mutex<Status>,
@@ -374,6 +383,13 @@ fn run(
         port.read_available(&mut received)?;
         robot.bus_mut().set_now(micros_since(power_on));
         robot.receive(now, &received, &mut queue);
+        if let Some(rig) = rig.as_ref().filter(|_| imu) {
+            let reading = rig.imu_period_mean();
+            robot.measure(Ok(quadwalk_link::ImuSample {
+                gyro_rad_s: reading.gyro_rad_s,
+                accel_m_s2: reading.accel_m_s2,
+            }));
+        }
         robot.step(now, &mut queue);
         let spent = robot.bus_mut().take_spent_us();
         // The transfers' time (the real-time bus above took none of it).

@@ -21,6 +21,7 @@ fn the_robot_application_stands_and_walks_the_simulated_robot() {
         physics: Some(PhysicsOptions {
             robot: files.clone(),
             params: PhysicsParams::default(),
+            imu: true,
         }),
         ..Options::default()
     })
@@ -52,4 +53,52 @@ fn the_robot_application_stands_and_walks_the_simulated_robot() {
         "{}",
         walked.verdict
     );
+}
+
+/// The robot application standing on a 10° slope: with the simulated IMU handed in it levels
+/// the body; without one it stands as the slope tilts it, and says it has no IMU.
+#[test]
+fn on_a_slope_the_robot_application_levels_the_body_from_the_imu() {
+    let files = quadwalk_model::Robot::default_robot();
+    let params = PhysicsParams {
+        terrain: quadwalk_physics::Terrain::slope_under(10f32.to_radians(), 0.0),
+        ..PhysicsParams::default()
+    };
+    let mut tilts = Vec::new();
+    for imu in [true, false] {
+        let robot = VirtualRobot::spawn(Options {
+            robot: files.config,
+            settings: SETTINGS,
+            transport: Transport::Pty { link: None },
+            physics: Some(PhysicsOptions {
+                robot: files.clone(),
+                params,
+                imu,
+            }),
+            ..Options::default()
+        })
+        .unwrap();
+        let mut host = Client::connect(robot.endpoint());
+        host.wait_ready();
+        host.collect_for(Duration::from_millis(2000));
+        let last = *host.telemetry().last().unwrap();
+        let physics = robot.stop().unwrap().physics.unwrap();
+        tilts.push(physics.state.tilt_rad().to_degrees());
+        if imu {
+            assert_eq!(last.imu_status, quadwalk_link::ImuStatus::Ok);
+            assert!(last.imu.is_some() && last.tick.measurement.is_some());
+            // Nose up on the slope: the levelling pitches the body forward.
+            assert!(
+                last.tick.levelling_rad.y > 0.1,
+                "{:?}",
+                last.tick.levelling_rad
+            );
+        } else {
+            assert_eq!(last.imu_status, quadwalk_link::ImuStatus::Absent);
+            assert!(last.tick.measurement.is_none());
+            assert_eq!(last.tick.levelling_rad, quadwalk_core::Vector2::zeros());
+        }
+    }
+    assert!(tilts[0] < 3.0, "levelled: {tilts:?}°");
+    assert!(tilts[1] > 8.0, "open loop: {tilts:?}°");
 }

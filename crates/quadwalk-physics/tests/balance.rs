@@ -1,0 +1,134 @@
+//! The balance on the physics: the core levels the body on slopes, and a fall stops it in the
+//! safe crouch. The IMU feedback is the simulated MPU-6050 through the core's attitude filter
+//! ([`Trial::set_feedback`]). Short runs for the test command; the whole table (pushes of every
+//! size, the steeper slope, longer walks):
+//! `cargo run --release -p quadwalk-physics --example balance`.
+#![allow(clippy::unwrap_used)]
+
+use quadwalk_core::{BodyState, Command, Gait, Joint, LegId, inverse_kinematics};
+use quadwalk_model::Robot;
+use quadwalk_physics::{PhysicsParams, Terrain, Trial, walking};
+use std::f32::consts::FRAC_PI_2;
+
+fn trial(params: PhysicsParams, feedback: bool) -> Trial {
+    let mut t = Trial::new(&Robot::default_robot(), params, 100, Default::default()).unwrap();
+    t.set_feedback(feedback);
+    t
+}
+
+fn slope(deg: f32, direction_rad: f32) -> PhysicsParams {
+    PhysicsParams {
+        terrain: Terrain::slope_under(deg.to_radians(), direction_rad),
+        ..PhysicsParams::default()
+    }
+}
+
+/// Walking up, down and across a 10° slope for 6 s: from 3 s on, the true body's mean
+/// attitude (the gait's rocking averaged out) is within 3° of level with the feedback, and
+/// follows the slope without it; neither falls.
+#[test]
+fn levelling_holds_the_body_level_walking_up_down_and_across_a_10_degree_slope() {
+    let forward = walking(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
+    for (name, deg, direction) in [
+        ("up", 10.0, 0.0),
+        ("down", -10.0, 0.0),
+        ("across", 10.0, FRAC_PI_2),
+    ] {
+        let mut attitude = [0.0; 2];
+        for (i, feedback) in [false, true].into_iter().enumerate() {
+            let (verdict, tilt) =
+                trial(slope(deg, direction), feedback).run_measuring_tilt(&forward, 6.0, 3.0);
+            eprintln!("{name} feedback {feedback}: {tilt:?}; {verdict}");
+            assert!(verdict.upright(), "{name} feedback {feedback}: {verdict}");
+            attitude[i] = tilt.mean_attitude_tilt_rad.to_degrees();
+        }
+        assert!(attitude[1] < 3.0, "{name}: levelled to {:.2}°", attitude[1]);
+        assert!(attitude[0] > 7.0, "{name}: open loop {:.2}°", attitude[0]);
+    }
+}
+
+/// Standing on the slope the body is held level within half a degree, the rocking of a walk
+/// aside (its gait rocks it by several degrees even on flat ground).
+#[test]
+fn standing_on_a_10_degree_slope_the_body_is_level() {
+    let (verdict, tilt) =
+        trial(slope(10.0, 0.0), true).run_measuring_tilt(&Command::STAND, 4.0, 2.0);
+    assert!(verdict.upright(), "{verdict}");
+    assert!(tilt.max_rad.to_degrees() < 0.5, "{tilt:?}");
+}
+
+/// A 1 N·s push sideways while standing: the robot recovers with and without the feedback
+/// (the balance does not step to catch a push; it levels, slowly).
+#[test]
+fn a_moderate_push_standing_is_recovered_with_and_without_feedback() {
+    for feedback in [false, true] {
+        let mut t = trial(PhysicsParams::default(), feedback);
+        t.run(&Command::STAND, 1.0, true);
+        t.rig_mut().physics_mut().push([0.0, 1.0, 0.0]);
+        let v = t.run(&Command::STAND, 2.0, true);
+        assert!(v.upright(), "feedback {feedback}: {v}");
+        assert_ne!(t.last().state, BodyState::Fallen);
+        assert!(
+            t.state().tilt_rad().to_degrees() < 2.0,
+            "feedback {feedback}"
+        );
+    }
+}
+
+/// A 2 N·s push topples the standing robot: the core reports the fall within 0.3 s of the
+/// push, moves every servo to the safe crouch and, though walking is commanded, takes no
+/// further step.
+#[test]
+fn a_fall_is_reported_within_0_3_s_and_the_robot_crouches_and_stops() {
+    let robot = Robot::default_robot();
+    let mut t = trial(PhysicsParams::default(), true);
+    t.run(&Command::STAND, 1.0, true);
+    t.rig_mut().physics_mut().push([0.0, 2.0, 0.0]);
+    let walk = walking(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
+    let mut fallen_after = None;
+    for k in 1..=30 {
+        if t.tick(&walk).state == BodyState::Fallen {
+            fallen_after = Some(k);
+            break;
+        }
+    }
+    let ticks = fallen_after.expect("no fall within 0.3 s of the push");
+    eprintln!("fall reported {} ms after the push", ticks * 10);
+    // Two seconds more of the walk command: the crouch, held, and no step.
+    let mut held = Vec::new();
+    for _ in 0..200 {
+        let out = *t.tick(&walk);
+        assert_eq!(out.state, BodyState::Fallen);
+        held.push(out.joints);
+    }
+    assert!(
+        held[100..].windows(2).all(|w| w[0] == w[1]),
+        "the servos still move"
+    );
+    let config = robot.config;
+    let crouch = &held[199];
+    for leg in LegId::ALL {
+        let n = config.neutral_foot(leg);
+        let foot = quadwalk_core::Vector3::new(n.x, n.y, -config.balance.crouch_height_m);
+        let angles = inverse_kinematics(&config.geometry, leg, &foot).unwrap();
+        for joint in Joint::ALL {
+            let servo = config.servo(leg, joint);
+            let want = servo.command(angles.get(joint)).pulse_ticks;
+            let got = crouch[leg.index()][joint.index()].pulse_ticks;
+            assert!(
+                want.abs_diff(got) <= 1,
+                "{leg:?} {joint:?}: {got} ticks, crouch {want}"
+            );
+        }
+    }
+}
+
+/// A 25° slope is beyond the limits (the levelling's 11.5° leaves the body tilted past the
+/// 23° fall tilt): the robot set on it reports a fall within 0.3 s and crouches.
+#[test]
+fn a_25_degree_slope_is_a_fall() {
+    let mut t = trial(slope(25.0, 0.0), true);
+    let walk = walking(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
+    let fell = (1..=30).find(|_| t.tick(&walk).state == BodyState::Fallen);
+    assert!(fell.is_some(), "no fall reported on 25°");
+}
