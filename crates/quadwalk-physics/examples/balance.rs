@@ -128,30 +128,22 @@ fn falls(robot: &Robot) -> Result<(), String> {
     Ok(())
 }
 
+type Section = fn(&Robot) -> Result<(), String>;
+
+const SECTIONS: [(&str, Section); 3] = [("slopes", slopes), ("pushes", pushes), ("falls", falls)];
+
 fn main() -> ExitCode {
     let robot = Robot::default_robot();
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let all = args.is_empty();
-    let want = |s: &str| all || args.iter().any(|a| a == s);
-    let mut sections: Vec<(&str, fn(&Robot) -> Result<(), String>)> = Vec::new();
-    for (name, f) in [
-        ("slopes", slopes as fn(&Robot) -> Result<(), String>),
-        ("pushes", pushes),
-        ("falls", falls),
-    ] {
-        if want(name) {
-            sections.push((name, f));
-        }
-    }
-    if let Some(bad) = args
-        .iter()
-        .find(|a| !["slopes", "pushes", "falls"].contains(&a.as_str()))
-    {
+    if let Some(bad) = args.iter().find(|a| !SECTIONS.iter().any(|(n, _)| n == a)) {
         eprintln!("balance: unknown section {bad:?} (slopes, pushes, falls)");
         return ExitCode::from(2);
     }
-    for (_, f) in sections {
-        if let Err(e) = f(&robot) {
+    for (name, section) in SECTIONS {
+        if !(args.is_empty() || args.iter().any(|a| a == name)) {
+            continue;
+        }
+        if let Err(e) = section(&robot) {
             eprintln!("balance: {e}");
             return ExitCode::FAILURE;
         }

@@ -1607,3 +1607,134 @@ fn reset_body_starts_the_motion_core_over_where_the_robot_stands() {
     }
     assert_eq!(rig.ask(reset), Answer::Rejected(Rejection::NotStanding));
 }
+
+// ---------------------------------------------------------------------------------------------
+// The IMU and the balance
+// ---------------------------------------------------------------------------------------------
+
+/// A still IMU whose body is rolled by `roll_rad` (left side up).
+fn still_imu(roll_rad: f32) -> quadwalk_link::ImuSample {
+    let g = 9.806_65;
+    quadwalk_link::ImuSample {
+        gyro_rad_s: [0.0; 3],
+        accel_m_s2: [0.0, g * roll_rad.sin(), g * roll_rad.cos()],
+    }
+}
+
+#[test]
+fn without_readings_the_imu_is_absent_and_the_body_runs_open_loop() {
+    let mut rig = ready_rig();
+    for _ in 0..20 {
+        rig.step();
+    }
+    assert_eq!(rig.robot.imu_status(), quadwalk_link::ImuStatus::Absent);
+    assert!(rig.robot.attitude().is_none());
+    assert!(rig.robot.last_tick().measurement.is_none());
+    assert_eq!(rig.robot.telemetry(at(rig.now_ms)).imu, None);
+    // Nothing about an IMU was reported.
+    assert!(
+        rig.events()
+            .iter()
+            .all(|(_, e)| !matches!(e, Event::ImuOk | Event::ImuLost(_)))
+    );
+}
+
+#[test]
+fn readings_are_fused_a_lost_imu_is_reported_and_a_found_one_used_again() {
+    let mut rig = ready_rig();
+    // Readings of a body rolled 0.1 rad: the estimate is aligned on the first and handed to
+    // the body.
+    for _ in 0..10 {
+        rig.robot.measure(Ok(still_imu(0.1)));
+        rig.step();
+    }
+    assert_eq!(rig.robot.imu_status(), quadwalk_link::ImuStatus::Ok);
+    let m = rig.robot.last_tick().measurement.unwrap();
+    assert!(
+        (m.roll_rad - 0.1).abs() < 1e-3 && m.pitch_rad.abs() < 1e-3,
+        "{m:?}"
+    );
+    // The levelling turns the body back against the roll.
+    assert!(rig.robot.last_tick().levelling_rad.x < 0.0);
+    let t = rig.robot.telemetry(at(rig.now_ms));
+    assert_eq!(t.imu, Some(still_imu(0.1)));
+    // Two failed reads are held over; the third in a row loses the IMU: open loop.
+    let nack = quadwalk_link::ImuError::Bus(BusError::Nack);
+    for _ in 0..2 {
+        rig.robot.measure(Err(nack));
+        rig.step();
+        assert!(rig.robot.last_tick().measurement.is_some());
+    }
+    rig.robot.measure(Err(nack));
+    rig.step();
+    assert_eq!(rig.robot.imu_status(), quadwalk_link::ImuStatus::Lost(nack));
+    assert!(rig.robot.last_tick().measurement.is_none());
+    // Back: found again.
+    rig.robot.measure(Ok(still_imu(0.0)));
+    rig.step();
+    assert_eq!(rig.robot.imu_status(), quadwalk_link::ImuStatus::Ok);
+    let imu_events: Vec<Event> = rig
+        .events()
+        .into_iter()
+        .map(|(_, e)| e)
+        .filter(|e| matches!(e, Event::ImuOk | Event::ImuLost(_)))
+        .collect();
+    assert_eq!(
+        imu_events,
+        [Event::ImuOk, Event::ImuLost(nack), Event::ImuOk]
+    );
+}
+
+#[test]
+fn an_imu_never_found_is_reported_once() {
+    let mut rig = ready_rig();
+    for _ in 0..50 {
+        rig.robot.measure(Err(quadwalk_link::ImuError::NotFound));
+        rig.step();
+    }
+    let lost: Vec<_> = rig
+        .events()
+        .into_iter()
+        .filter(|(_, e)| matches!(e, Event::ImuLost(_)))
+        .collect();
+    assert_eq!(lost.len(), 1, "{lost:?}");
+    assert_eq!(
+        rig.robot.imu_status(),
+        quadwalk_link::ImuStatus::Lost(quadwalk_link::ImuError::NotFound)
+    );
+}
+
+#[test]
+fn a_measured_fall_is_reported_and_the_body_stops_in_the_crouch() {
+    let mut rig = ready_rig();
+    for k in 0..100 {
+        if k % 10 == 0 {
+            // Within the watchdog's time.
+            let _ = rig.ask(now_command(walk(1.0, 0.0)));
+        }
+        rig.robot.measure(Ok(still_imu(0.0)));
+        rig.step();
+    }
+    assert_eq!(rig.robot.last_tick().state, BodyState::Walking);
+    // Toppling over sideways at 3 rad/s: the gyroscope says so, the accelerometer follows.
+    let mut fell = None;
+    for k in 1..=40 {
+        let mut sample = still_imu(0.03 * k as f32);
+        sample.gyro_rad_s[0] = 3.0;
+        rig.robot.measure(Ok(sample));
+        if rig.step() == Some(Event::Fall) {
+            fell.get_or_insert(k);
+        }
+    }
+    // Beyond half the fall tilt (0.2 rad, step 7) the look-ahead sees 0.5 rad coming.
+    let fell = fell.expect("no fall event");
+    assert!((7..=14).contains(&fell), "fell at step {fell}");
+    assert_eq!(rig.robot.last_tick().state, BodyState::Fallen);
+    assert_eq!(
+        rig.events()
+            .iter()
+            .filter(|(_, e)| *e == Event::Fall)
+            .count(),
+        1
+    );
+}
