@@ -7,11 +7,12 @@
 use prost::Message;
 use std::path::PathBuf;
 
-const PROTOS: [&str; 4] = [
+const PROTOS: [&str; 5] = [
     "quadwalk/joint_commands.proto",
     "quadwalk/body_state.proto",
     "quadwalk/command.proto",
     "quadwalk/physics.proto",
+    "quadwalk/imu.proto",
 ];
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

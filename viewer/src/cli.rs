@@ -39,6 +39,11 @@ pub struct Args {
     /// robot is drawn over the commanded one; P pushes it, Backspace resets it.
     #[arg(long, conflicts_with_all = ["serial", "replay"])]
     pub physics: bool,
+    /// With --physics: fit the simulated robot with no IMU, so the core runs open loop (no
+    /// levelling, no fall detection). By default its simulated MPU-6050 feeds the core's
+    /// balance through the attitude filter, as on a robot with the IMU.
+    #[arg(long, requires = "physics")]
+    pub no_imu: bool,
     /// With --physics: exit with code 1 when the robot falls (a fall is otherwise a result,
     /// exit code 0).
     #[arg(long, requires_all = ["physics", "headless"])]
@@ -338,7 +343,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             screenshot: args.screenshot.clone().map(|p| (p, size)),
             no_hud: args.no_hud,
             stop: &STOP,
-            physics: args.physics.then_some(&robot),
+            physics: args.physics.then_some((&robot, !args.no_imu)),
         };
         let summary = headless::run_live(&run, live).map_err(failure)?;
         println!(
@@ -407,6 +412,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 crate::sources::physics::PhysicsSource::new(
                     robot.clone(),
                     crate::sources::physics::params(None),
+                    !args.no_imu,
                     args.rate_hz(),
                     log,
                 )

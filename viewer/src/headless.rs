@@ -37,8 +37,9 @@ pub struct HeadlessRun<'a> {
     /// Set by Ctrl-C: stop early, finish the log.
     pub stop: &'a AtomicBool,
     /// Run on the physics simulation of this robot (its configuration replaced by the
-    /// script's), the core's pulses driving the simulated servos.
-    pub physics: Option<&'a quadwalk_model::Robot>,
+    /// script's), the core's pulses driving the simulated servos; with its IMU feeding the
+    /// balance (true) or open loop.
+    pub physics: Option<(&'a quadwalk_model::Robot, bool)>,
 }
 
 /// Where the ticks come from: the core alone, or the core driving the physics.
@@ -95,11 +96,11 @@ pub fn run_live(
             Stepper::Kinematic(Box::new(Sim::new(script.config, run.rate_hz)?)),
             logio::TickLog::create(run.mcap, run.robot, &script.config)?,
         ),
-        Some(robot) => {
+        Some((robot, imu)) => {
             let mut robot = robot.clone();
             robot.config = script.config;
             let params = physics::params(script.world.as_ref());
-            let p = PhysicsSim::new(&robot, params, run.rate_hz)?;
+            let p = PhysicsSim::new(&robot, params, imu, run.rate_hz)?;
             (
                 Stepper::Physics(Box::new(p)),
                 logio::TickLog::create_physics(run.mcap, run.robot, &script.config)?,
@@ -140,6 +141,8 @@ pub fn run_live(
         let out = stepper.step(&command);
         log.record(time_ns(out.tick), &command, &out)?;
         if let Stepper::Physics(p) = &stepper {
+            let (sample, status) = p.imu();
+            log.record_imu(time_ns(out.tick), out.tick, sample.as_ref(), status)?;
             log.record_physics(time_ns(out.tick), &p.state_message())?;
         }
         if wants_picture {

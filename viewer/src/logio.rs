@@ -3,19 +3,26 @@
 //! status line), the same ticks served live to Foxglove (`--foxglove`, [`LiveLog`]) and the
 //! conversion of a recorded log back into ticks for the replay.
 //!
+//! A robot's telemetry ([`LogSession::record_telemetry`]) goes into the log as its tick and its
+//! IMU: `/imu` gets every sample and, on a step without one, every change of the IMU's status
+//! ([`TickLog::record_imu`]).
+//!
 //! A replayed tick is rebuilt as a [`TickOutput`] so that the scene and the HUD treat live and
-//! recorded runs alike. The log has the joint angles, feet, COM, margin and the body's world
-//! pose, but not the footprint frame's pose; so the legs are recomputed by forward kinematics
-//! from the logged joint positions, and a replayed tick's footprint frame *is* the world frame:
-//! `world_from_footprint` is the identity and the support polygon is the hull of the stance
-//! feet's ground points in the world.
+//! recorded runs alike. The log has the joint angles, feet, COM, margin, the body's world
+//! pose, the attitude estimate and the levelling (since log version 4), but not the footprint
+//! frame's pose; so the legs are recomputed by forward kinematics from the logged joint
+//! positions, and a replayed tick's footprint frame *is* the world frame: `world_from_footprint`
+//! is the identity and the support polygon is the hull of the stance feet's ground points in
+//! the world.
 
 use crate::Error;
 use nalgebra::Translation3;
 use quadwalk_core::{
     BodyState, Clamp, Command, FootState, Gait, Isometry3, Joint, JointAngles, JointCommand, LegId,
-    RobotConfig, SupportPolygon, TickOutput, UnitQuaternion, Vector2, Vector3, forward_kinematics,
+    Measurement, RobotConfig, SupportPolygon, TickOutput, UnitQuaternion, Vector2, Vector3,
+    forward_kinematics,
 };
+use quadwalk_link::{ImuSample, ImuStatus, Telemetry};
 use quadwalk_log::live::LiveServer;
 use quadwalk_log::{
     EventLevel, LogReader, Recorder, RecorderOptions, RobotInfo, TickRecord, proto,
@@ -63,12 +70,37 @@ pub fn timestamped_path(dir: &Path) -> PathBuf {
     path
 }
 
+/// Which IMU readings get an `/imu` message: every sample, and a step without one when the
+/// IMU's status (or its error) differs from the last message's (the first step's always).
+#[derive(Clone, Copy, Debug, Default)]
+struct ImuMessages {
+    last: Option<ImuStatus>,
+}
+
+impl ImuMessages {
+    /// True when a step with `sample` and `status` gets a message; notes the status.
+    fn due(&mut self, sample: Option<&ImuSample>, status: ImuStatus) -> bool {
+        let changed = self.last != Some(status);
+        self.last = Some(status);
+        sample.is_some() || changed
+    }
+}
+
+/// The `/imu` message's `error`: why the IMU was lost, empty unless it was.
+fn imu_error(status: ImuStatus) -> String {
+    match status {
+        ImuStatus::Lost(error) => error.to_string(),
+        ImuStatus::Absent | ImuStatus::Ok => String::new(),
+    }
+}
+
 /// A run's ticks served live to Foxglove (`--foxglove ADDR`): the channels, messages and log
 /// times of its log, over Foxglove's WebSocket protocol, whether or not a file is written.
 /// Sending never waits on the network.
 pub struct LiveLog {
     server: LiveServer,
     last_command: Option<Command>,
+    imu: ImuMessages,
 }
 
 impl LiveLog {
@@ -77,6 +109,7 @@ impl LiveLog {
         Ok(LiveLog {
             server: LiveServer::start(addr, &robot.info(), config)?,
             last_command: None,
+            imu: ImuMessages::default(),
         })
     }
 
@@ -100,6 +133,26 @@ impl LiveLog {
         self.server
             .record_event(at_ns, event.level, event.source, &event.text);
     }
+
+    /// Sends the IMU's reading of tick `tick` when due: what [`TickLog::record_imu`] writes.
+    pub fn record_imu(
+        &mut self,
+        at_ns: u64,
+        tick: u64,
+        sample: Option<&ImuSample>,
+        status: ImuStatus,
+    ) {
+        if self.imu.due(sample, status) {
+            self.server.record_imu(
+                at_ns,
+                tick,
+                sample.map(|s| s.gyro_rad_s),
+                sample.map(|s| s.accel_m_s2),
+                status.name(),
+                &imu_error(status),
+            );
+        }
+    }
 }
 
 /// Something that happened to a run, for `/events`: a reset of the robot, a lost link, a
@@ -120,6 +173,7 @@ pub struct Event {
 pub struct TickLog {
     recorder: Recorder,
     last_command: Option<Command>,
+    imu: ImuMessages,
     live: Option<LiveLog>,
 }
 
@@ -159,6 +213,7 @@ impl TickLog {
         Ok(TickLog {
             recorder,
             last_command: None,
+            imu: ImuMessages::default(),
             live: None,
         })
     }
@@ -184,6 +239,34 @@ impl TickLog {
             self.last_command = Some(*command);
         }
         Ok(self.recorder.record_tick(at_ns, tick)?)
+    }
+
+    /// Records the IMU's reading of tick `tick` at `at_ns` (after the tick) on `/imu`: its
+    /// `sample` (the gyroscope and the accelerometer, body frame) if the step had one, and the
+    /// IMU's `status`. A step with a sample is always recorded, one without only when the
+    /// status (or its error) changed since the last message of this file, the file's first
+    /// step always (and sent to Foxglove when serving).
+    pub fn record_imu(
+        &mut self,
+        at_ns: u64,
+        tick: u64,
+        sample: Option<&ImuSample>,
+        status: ImuStatus,
+    ) -> Result<(), Error> {
+        if let Some(live) = self.live.as_mut() {
+            live.record_imu(at_ns, tick, sample, status);
+        }
+        if !self.imu.due(sample, status) {
+            return Ok(());
+        }
+        Ok(self.recorder.record_imu(
+            at_ns,
+            tick,
+            sample.map(|s| s.gyro_rad_s),
+            sample.map(|s| s.accel_m_s2),
+            status.name(),
+            &imu_error(status),
+        )?)
     }
 
     /// Records what the physics measured at `at_ns` (a log made by
@@ -365,6 +448,32 @@ impl LogSession {
         self.events.push(event);
     }
 
+    /// Records a robot's telemetry frame, which ran on `command`, at the robot's time: its tick
+    /// ([`LogSession::record`]) and its IMU ([`LogSession::record_imu`]).
+    pub fn record_telemetry(&mut self, t: &Telemetry, command: &Command) -> Result<(), Error> {
+        let time_ns = t.time_us.saturating_mul(1_000);
+        self.record(time_ns, command, &t.tick)?;
+        self.record_imu(time_ns, t.tick.tick, t.imu.as_ref(), t.imu_status)
+    }
+
+    /// Records the IMU's reading of tick `tick` at `time_ns`, after that tick (as
+    /// [`TickLog::record_imu`]; to Foxglove when serving, into the file when on).
+    pub fn record_imu(
+        &mut self,
+        time_ns: u64,
+        tick: u64,
+        sample: Option<&ImuSample>,
+        status: ImuStatus,
+    ) -> Result<(), Error> {
+        if let Some(live) = self.live.as_mut() {
+            live.record_imu(time_ns, tick, sample, status);
+        }
+        match self.log.as_mut() {
+            Some(log) => log.record_imu(time_ns, tick, sample, status),
+            None => Ok(()),
+        }
+    }
+
     /// Records a tick, and before it the queued events and the command when it changed since
     /// the last one recorded.
     ///
@@ -539,8 +648,16 @@ pub fn tick_from_record(
         world_from_footprint: Isometry3::identity(),
         ground_speed_mps: bs.ground_speed,
         yaw_rate_rps: 0.0,
-        measurement: None,
-        levelling_rad: Vector2::zeros(),
+        // Absent in logs of before version 4: open loop, no levelling.
+        measurement: bs.attitude.map(|a| Measurement {
+            roll_rad: a.roll,
+            pitch_rad: a.pitch,
+            roll_rate_rps: a.roll_rate,
+            pitch_rate_rps: a.pitch_rate,
+        }),
+        levelling_rad: bs
+            .levelling
+            .map_or_else(Vector2::zeros, |l| Vector2::new(l.x, l.y)),
         error: None,
     })
 }
@@ -623,10 +740,18 @@ mod tests {
             },
             ..Command::STAND
         };
+        // On a slope the IMU measures: the body levels itself.
+        let measured = Measurement {
+            roll_rad: 0.1,
+            pitch_rad: -0.05,
+            roll_rate_rps: 0.02,
+            pitch_rate_rps: -0.01,
+        };
         let mut out = body.tick(0.01, &walk);
         for _ in 0..150 {
-            out = body.tick(0.01, &walk);
+            out = body.tick_measured(0.01, &walk, Some(&measured));
         }
+        assert_ne!(out.levelling_rad, Vector2::zeros());
         let mut messages = TickMessages::new(&config.geometry);
         messages.update(1_510_000_000, &out);
         let mut record = TickRecord {
@@ -637,6 +762,12 @@ mod tests {
         let back = tick_from_record(&config, &record, &walk).unwrap();
         assert_eq!(back.tick, out.tick);
         assert_eq!(back.state, out.state);
+        // The attitude estimate and the levelling to the log's 2^-20.
+        let m = back.measurement.unwrap();
+        let near = |a: f32, b: f32| (a - b).abs() <= 0.5 / 1_048_576.0;
+        assert!(near(m.roll_rad, 0.1) && near(m.pitch_rad, -0.05));
+        assert!(near(m.roll_rate_rps, 0.02) && near(m.pitch_rate_rps, -0.01));
+        assert!((back.levelling_rad - out.levelling_rad).norm() < 1e-6);
         assert_eq!(back.gait, out.gait);
         for leg in LegId::ALL {
             let i = leg.index();
@@ -668,6 +799,97 @@ mod tests {
     }
 
     #[test]
+    fn a_tick_without_a_measurement_replays_open_loop() {
+        let config = RobotConfig::SEED;
+        let mut body = quadwalk_core::Body::new(config).unwrap();
+        let out = body.tick(0.01, &Command::STAND);
+        let mut messages = TickMessages::new(&config.geometry);
+        messages.update(10_000_000, &out);
+        let mut record = TickRecord {
+            time_ns: 10_000_000,
+            joint_commands: messages.joint_commands.clone(),
+            body_state: messages.body_state.clone(),
+        };
+        let back = tick_from_record(&config, &record, &Command::STAND).unwrap();
+        assert_eq!(back.measurement, None);
+        assert_eq!(back.levelling_rad, Vector2::zeros());
+        // A log of before version 4 has no levelling at all: none.
+        record.body_state.levelling = None;
+        let back = tick_from_record(&config, &record, &Command::STAND).unwrap();
+        assert_eq!(back.levelling_rad, Vector2::zeros());
+    }
+
+    /// A robot's telemetry in the log: every tick, every IMU sample exactly, and a step without
+    /// a sample only when the IMU's status changed (each file's first step always).
+    #[test]
+    fn a_robots_imu_is_logged_with_every_sample_and_each_change_of_status() {
+        use quadwalk_link::{BusCounters, BusError, ImuError, Phase, ResetReason};
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("robot.mcap");
+        let robot = LogRobot {
+            name: "quadwalk".into(),
+            urdf: String::new(),
+            calibration: String::new(),
+        };
+        let config = RobotConfig::SEED;
+        let mut session = LogSession::new(robot, config, dir.path().into(), Some(path.clone()));
+        session.start().unwrap();
+        let mut body = quadwalk_core::Body::new(config).unwrap();
+        let lost = ImuStatus::Lost(ImuError::Bus(BusError::Timeout));
+        let sample = |k: u64| ImuSample {
+            gyro_rad_s: [0.01 * k as f32, -0.02, 0.003],
+            accel_m_s2: [0.1, -0.2, 9.81 + 0.001 * k as f32],
+        };
+        // Steps 1–3 without an IMU, 4–8 with samples (7 missed), 9–10 lost, 11–12 back.
+        let mut frames = Vec::new();
+        for step in 1..=12u64 {
+            let (imu, imu_status) = match step {
+                1..=3 => (None, ImuStatus::Absent),
+                7 => (None, ImuStatus::Ok),
+                9 | 10 => (None, lost),
+                _ => (Some(sample(step)), ImuStatus::Ok),
+            };
+            let t = Telemetry {
+                step,
+                time_us: step * 10_000,
+                phase: Phase::Ready,
+                mode: quadwalk_core::Mode::Stand,
+                rejected_frames: 0,
+                overruns: 0,
+                reset: ResetReason::PowerOn,
+                bus: BusCounters::default(),
+                imu,
+                imu_status,
+                tick: body.tick(0.01, &Command::STAND),
+            };
+            session.record_telemetry(&t, &Command::STAND).unwrap();
+            frames.push(t);
+        }
+        session.stop().unwrap();
+
+        let log = LogReader::open(&path).unwrap();
+        assert_eq!(log.ticks().count(), 12);
+        let imu: Vec<_> = log.imu().map(Result::unwrap).collect();
+        let steps: Vec<_> = imu.iter().map(|m| m.time_ns / 10_000_000).collect();
+        assert_eq!(steps, [1, 4, 5, 6, 8, 9, 11, 12]);
+        for m in &imu {
+            let t = &frames[(m.time_ns / 10_000_000 - 1) as usize];
+            let msg = &m.message;
+            assert_eq!(msg.tick, t.tick.tick);
+            assert_eq!(msg.status, t.imu_status.name());
+            let v = |v: Option<proto::Vector3f>| v.map(|v| [v.x, v.y, v.z]);
+            assert_eq!(v(msg.angular_velocity), t.imu.map(|s| s.gyro_rad_s));
+            assert_eq!(v(msg.linear_acceleration), t.imu.map(|s| s.accel_m_s2));
+            let error = if t.imu_status == lost {
+                "IMU bus: timeout"
+            } else {
+                ""
+            };
+            assert_eq!(msg.error, error, "{}", m.time_ns);
+        }
+    }
+
+    #[test]
     fn timestamped_paths_are_in_the_folder_and_unique() {
         let dir = tempfile::tempdir().unwrap();
         let a = timestamped_path(dir.path());
@@ -696,5 +918,25 @@ mod tests {
             - replay.frames[0].out.world_from_body.translation.vector.x;
         assert!(moved > 0.05, "{moved}");
         assert_eq!(last.out.gait, quadwalk_core::Gait::Trot);
+    }
+
+    /// A log of version 3 (before the IMU): it replays open loop, no levelling.
+    #[test]
+    fn a_log_of_version_3_replays() {
+        let path = Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../crates/quadwalk-log/tests/data/walk-v3.mcap"
+        ));
+        let replay = load_replay(path, &RobotConfig::SEED).unwrap();
+        assert_eq!(replay.frames.len(), 200);
+        assert_eq!(replay.rate_hz, 100);
+        assert_eq!(replay.robot_name, "quadwalk");
+        for frame in &replay.frames {
+            assert_eq!(frame.out.measurement, None);
+            assert_eq!(frame.out.levelling_rad, Vector2::zeros());
+        }
+        let last = &replay.frames[199];
+        assert_eq!(last.out.tick, 200);
+        assert_eq!(last.out.state, BodyState::Walking);
     }
 }

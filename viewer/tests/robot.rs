@@ -165,7 +165,9 @@ fn a_script_on_the_virtual_robot_on_the_physics_commands_what_the_direct_physics
     let direct = dir.path().join("direct.mcap");
     let on_robot = dir.path().join("robot.mcap");
     let mut args = script_args(&script, &direct, None);
-    args.push("--physics".to_owned());
+    // Open loop, both: with the IMU each run's balance answers its own robot's attitude, and
+    // the two robots got up differently (the virtual one boots limp and stands up).
+    args.extend(["--physics".to_owned(), "--no-imu".to_owned()]);
     let said = viewer(&args.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(said.contains("physics: upright for 4.0 s"), "{said}");
 
@@ -175,7 +177,7 @@ fn a_script_on_the_virtual_robot_on_the_physics_commands_what_the_direct_physics
         physics: Some(quadwalk_virtual::PhysicsOptions {
             robot: files,
             params: quadwalk_physics::PhysicsParams::default(),
-            imu: true,
+            imu: false,
         }),
         ..Options::default()
     })

@@ -336,7 +336,13 @@ impl RobotConfig {
         if self.stand.height_m >= l.femur_m + l.tibia_m {
             return Err(ConfigError::OutOfRange(ConfigField::StandHeight));
         }
-        if !self.balance.is_valid() || self.balance.crouch_height_m >= self.stand.height_m {
+        // The crouch below the standing height and within the legs' reach (straight below the
+        // femur axis the foot is reachable down to |femur − tibia|).
+        let crouch = self.balance.crouch_height_m;
+        if !self.balance.is_valid()
+            || crouch >= self.stand.height_m
+            || crouch <= libm::fabsf(l.femur_m - l.tibia_m)
+        {
             return Err(ConfigError::OutOfRange(ConfigField::Balance));
         }
         let mut used = [false; 16];

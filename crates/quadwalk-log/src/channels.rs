@@ -13,7 +13,7 @@ use std::borrow::Cow;
 /// The version of the log's contract: the channels and the `.proto` messages. It moves with
 /// every change of a message (the test `the_schemas_are_those_of_this_log_version` holds the
 /// descriptors' fingerprint of each version) and is written into every log's metadata.
-pub const LOG_VERSION: u32 = 3;
+pub const LOG_VERSION: u32 = 4;
 
 /// `message_encoding` of the protobuf channels.
 pub const MESSAGE_ENCODING: &str = "protobuf";
@@ -156,6 +156,15 @@ pub const PHYSICS_VERDICT: ChannelSpec = ChannelSpec {
     source: Source::Quadwalk,
 };
 
+/// `/imu`: every IMU sample the robot took into its attitude filter, and every change of the
+/// IMU's status ([`crate::proto::ImuSample`], [`crate::Recorder::record_imu`]). Empty in runs
+/// without an IMU (the kinematic simulation). Since version 4: a log of before has no `/imu`.
+pub const IMU: ChannelSpec = ChannelSpec {
+    topic: "/imu",
+    schema_name: "quadwalk.ImuSample",
+    source: Source::Quadwalk,
+};
+
 /// The channels of a run on the physics, registered beside [`CHANNELS`] when the recorder is
 /// asked for them ([`crate::RecorderOptions::physics`]).
 pub const PHYSICS_CHANNELS: [ChannelSpec; 2] = [PHYSICS_STATE, PHYSICS_VERDICT];
@@ -170,6 +179,7 @@ pub(crate) mod index {
     pub const COMMAND: usize = 4;
     pub const EVENTS: usize = 5;
     pub const ROBOT_DESCRIPTION: usize = 6;
+    pub const IMU: usize = 7;
     /// In [`super::PHYSICS_CHANNELS`].
     pub const PHYSICS_STATE: usize = 0;
     /// In [`super::PHYSICS_CHANNELS`].
@@ -177,7 +187,7 @@ pub(crate) mod index {
 }
 
 /// Every channel, in the order the recorder registers them.
-pub const CHANNELS: [ChannelSpec; 7] = [
+pub const CHANNELS: [ChannelSpec; 8] = [
     JOINT_COMMANDS,
     BODY_STATE,
     TF,
@@ -185,7 +195,19 @@ pub const CHANNELS: [ChannelSpec; 7] = [
     COMMAND,
     EVENTS,
     ROBOT_DESCRIPTION,
+    IMU,
 ];
+
+/// The first log version that has `channel` (for the channels of [`CHANNELS`]: every log of
+/// that version or later has it).
+pub(crate) fn since_version(channel: ChannelSpec) -> u32 {
+    match channel.topic {
+        t if t == TF_STATIC.topic || t == EVENTS.topic => 2,
+        t if t == PHYSICS_STATE.topic || t == PHYSICS_VERDICT.topic => 3,
+        t if t == IMU.topic => 4,
+        _ => 1,
+    }
+}
 
 #[cfg(test)]
 mod tests {
@@ -210,6 +232,7 @@ mod tests {
         assert_eq!(CHANNELS[index::COMMAND], COMMAND);
         assert_eq!(CHANNELS[index::EVENTS], EVENTS);
         assert_eq!(CHANNELS[index::ROBOT_DESCRIPTION], ROBOT_DESCRIPTION);
+        assert_eq!(CHANNELS[index::IMU], IMU);
         assert_eq!(PHYSICS_CHANNELS[index::PHYSICS_STATE], PHYSICS_STATE);
         assert_eq!(PHYSICS_CHANNELS[index::PHYSICS_VERDICT], PHYSICS_VERDICT);
     }
@@ -229,7 +252,11 @@ mod tests {
     /// that changes without [`LOG_VERSION`] moving fails this test. When you change a
     /// `.proto` file, move `LOG_VERSION`, add its fingerprint here and say in the crate
     /// README what changed; keep the earlier lines, they are the history of the contract.
-    const FINGERPRINTS: [(u32, u64); 2] = [(2, 0xc15d_3d3a_cd74_d615), (3, 0xf6bb_d8d4_edff_94d8)];
+    const FINGERPRINTS: [(u32, u64); 3] = [
+        (2, 0xc15d_3d3a_cd74_d615),
+        (3, 0xf6bb_d8d4_edff_94d8),
+        (4, 0xe81c_08ea_3412_4e6c),
+    ];
 
     fn fnv1a(bytes: &[u8]) -> u64 {
         bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {

@@ -27,6 +27,8 @@ pub struct TickMessages {
     pub body_state: proto::BodyState,
     /// `/tf`.
     pub tf: FrameTransforms,
+    /// `/imu`: the last sample [`TickMessages::update_imu`] filled in.
+    pub imu: proto::ImuSample,
 }
 
 impl TickMessages {
@@ -70,9 +72,11 @@ impl TickMessages {
                     orientation: Some(proto::Quaternionf::default()),
                 }),
                 compensation: Some(proto::Vector2f::default()),
+                levelling: Some(proto::Vector2f::default()),
                 ..Default::default()
             },
             tf: FrameTransforms { transforms },
+            imu: proto::ImuSample::default(),
         }
     }
 
@@ -127,6 +131,35 @@ impl TickMessages {
             y: quantize(out.compensation_m.y),
         });
         msg.ground_speed = quantize(out.ground_speed_mps);
+        msg.attitude = out.measurement.map(|m| proto::Attitude {
+            roll: quantize(m.roll_rad),
+            pitch: quantize(m.pitch_rad),
+            roll_rate: quantize(m.roll_rate_rps),
+            pitch_rate: quantize(m.pitch_rate_rps),
+        });
+        msg.levelling = Some(proto::Vector2f {
+            x: quantize(out.levelling_rad.x),
+            y: quantize(out.levelling_rad.y),
+        });
+    }
+
+    /// Fills `/imu` (every value exact): the sample of tick `tick` — the gyroscope's
+    /// `gyro_rad_s` and the accelerometer's `accel_m_s2`, body frame, each `None` without a
+    /// sample — and the IMU's `status` (`ok`, `lost` or `absent`) with, when lost, its `error`.
+    pub fn update_imu(
+        &mut self,
+        tick: u64,
+        gyro_rad_s: Option<[f32; 3]>,
+        accel_m_s2: Option<[f32; 3]>,
+        status: &str,
+        error: &str,
+    ) {
+        let msg = &mut self.imu;
+        msg.tick = tick;
+        msg.angular_velocity = gyro_rad_s.map(exact3);
+        msg.linear_acceleration = accel_m_s2.map(exact3);
+        set_text(&mut msg.status, status);
+        set_text(&mut msg.error, error);
     }
 
     fn update_tf(&mut self, time_ns: u64, out: &TickOutput) {
@@ -210,6 +243,11 @@ pub fn quantize(x: f32) -> f32 {
     let r = ((scaled + half) as i64) as f32 / SCALE;
     // -0 is written as 0.
     if r == 0.0 { 0.0 } else { r }
+}
+
+/// A vector as it is, not rounded.
+fn exact3([x, y, z]: [f32; 3]) -> proto::Vector3f {
+    proto::Vector3f { x, y, z }
 }
 
 fn vector3f(v: &CoreVector3<f32>) -> proto::Vector3f {

@@ -20,6 +20,9 @@
 //! | `/command` | `quadwalk.Command` | every command received | [`proto::Command`] |
 //! | `/events` | `foxglove.Log` | every event ([`Recorder::record_event`]) | a reset, a lost link, a fault |
 //! | `/robot_description` | `std_msgs/msg/String` (ROS 2, CDR) | once, first | [`RobotDescription`] |
+//! | `/imu` | `quadwalk.ImuSample` | every IMU sample, every change of the IMU's status ([`Recorder::record_imu`]) | [`proto::ImuSample`] |
+//!
+//! Runs on the physics add `/physics/state` and `/physics/verdict` ([`RecorderOptions::physics`]).
 //!
 //! A metadata record named `robot` holds `name`, `calibration` (the TOML text),
 //! `software_version` and `log_version`.
@@ -41,8 +44,9 @@
 //! `f32`s exactly).
 //!
 //! ## Old logs
-//! Logs of version 1 (JSON, before [`LOG_VERSION`] 2) read into the same messages; a log of a
-//! later version is refused with a message that names its version.
+//! Logs of version 1 (JSON, before [`LOG_VERSION`] 2) read into the same messages, and so do
+//! those of versions 2 and 3 (no `/imu`; no `attitude` nor `levelling` in `/body_state`); a log
+//! of a later version is refused with a message that names its version.
 //!
 //! ## Crash safety
 //! Chunks are zstd-compressed and closed (written and handed to the operating system) at least

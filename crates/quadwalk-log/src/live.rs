@@ -303,6 +303,32 @@ impl LiveServer {
         );
     }
 
+    /// Sends an IMU sample (or a change of the IMU's status) at `time_ns` on `/imu`, as
+    /// [`Recorder::record_imu`] records it. Never waits; after [`LiveServer::stop`] it does
+    /// nothing.
+    ///
+    /// [`Recorder::record_imu`]: crate::Recorder::record_imu
+    pub fn record_imu(
+        &mut self,
+        time_ns: u64,
+        tick: u64,
+        gyro_rad_s: Option<[f32; 3]>,
+        accel_m_s2: Option<[f32; 3]>,
+        status: &str,
+        error: &str,
+    ) {
+        if !self.before_send(time_ns) {
+            return;
+        }
+        let channel = &self.shared.channels[index::IMU];
+        if !channel.has_sinks() {
+            return;
+        }
+        self.messages
+            .update_imu(tick, gyro_rad_s, accel_m_s2, status, error);
+        send(channel, &mut self.buffer, time_ns, &self.messages.imu);
+    }
+
     /// Closes every connection (what is still queued for a client is dropped) and stops
     /// listening (the port is free again moments later); waits up to a second for the
     /// connections to close. Idempotent; also runs on drop.
@@ -425,6 +451,8 @@ mod tests {
         live.record_event(0, EventLevel::Info, "test", "started");
         for tick in 1..=10u64 {
             live.record_tick(tick * 10_000_000, &body.tick(0.01, &Command::STAND));
+            let sample = Some([0.0, 0.0, 9.81]);
+            live.record_imu(tick * 10_000_000, tick, sample, sample, "ok", "");
         }
         let latched = |i: usize| live.shared.latched[i].lock().unwrap().clone().unwrap();
         let urdf = RobotDescription::decode(&latched(index::ROBOT_DESCRIPTION)).unwrap();
@@ -441,6 +469,7 @@ mod tests {
             index::BODY_STATE,
             index::TF,
             index::EVENTS,
+            index::IMU,
         ] {
             assert!(live.shared.latched[i].lock().unwrap().is_none(), "{i}");
         }

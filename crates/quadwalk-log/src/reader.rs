@@ -80,8 +80,9 @@ pub struct TickRecord {
     pub body_state: proto::BodyState,
 }
 
-/// A message a [`LogReader`] decodes: the version 2 message of a channel, which version 1's
-/// JSON is read into too.
+/// A message a [`LogReader`] decodes: this version's message of a channel, which the messages
+/// of older logs are read into too (version 1's JSON; a protobuf message of an earlier version
+/// lacks only the later fields, which read as absent or zero).
 pub trait LogMessage: Sized {
     /// Decodes one message of a log of `log_version`.
     fn decode_message(log_version: u32, data: &[u8]) -> Result<Self, String>;
@@ -142,6 +143,12 @@ impl LogMessage for FrameTransforms {
     }
 }
 
+impl LogMessage for proto::ImuSample {
+    fn decode_message(_: u32, data: &[u8]) -> Result<Self, String> {
+        Self::decode(data).map_err(|e| e.to_string())
+    }
+}
+
 impl LogMessage for proto::PhysicsState {
     fn decode_message(_: u32, data: &[u8]) -> Result<Self, String> {
         Self::decode(data).map_err(|e| e.to_string())
@@ -172,10 +179,11 @@ struct Item {
 /// A quadwalk log in memory, checked and indexed.
 ///
 /// [`LogReader::open`] wants a finished log; [`LogReader::recover`] reads a crashed one up to
-/// its last complete chunk. Both check that every channel and the metadata are there; the
-/// message iterators decode lazily and report a message that does not match its schema as
-/// [`LogError::Schema`]. Logs of version 1 (JSON) read into the same messages; a log of a
-/// later version than this crate's is refused with a message naming both versions.
+/// its last complete chunk. Both check that every channel of the log's version and the
+/// metadata are there; the message iterators decode lazily and report a message that does not
+/// match its schema as [`LogError::Schema`]. Logs of older versions read into the same
+/// messages (version 1's JSON too; a channel newer than the log is empty); a log of a later
+/// version than this crate's is refused with a message naming both versions.
 #[derive(Debug)]
 pub struct LogReader {
     path: PathBuf,
@@ -248,6 +256,12 @@ impl LogReader {
     /// Every `/events` message (none in a version 1 log).
     pub fn events(&self) -> Messages<'_, foxglove::messages::Log> {
         self.messages(channels::EVENTS)
+    }
+
+    /// Every `/imu` message: the IMU's samples and changes of its status (none in a log of
+    /// before version 4, nor in a run without an IMU).
+    pub fn imu(&self) -> Messages<'_, proto::ImuSample> {
+        self.messages(channels::IMU)
     }
 
     /// Every `/tf`.
@@ -366,10 +380,12 @@ impl LogReader {
         }
         channels.sort_by(|a, b| a.topic.cmp(&b.topic));
         for spec in CHANNELS {
+            // A channel newer than the log is not in it (`/tf_static` and `/events` since
+            // version 2, `/imu` since version 4).
+            if log_version < channels::since_version(spec) {
+                continue;
+            }
             let (schema_name, schema_encoding, message_encoding) = if log_version == 1 {
-                if spec == channels::TF_STATIC || spec == channels::EVENTS {
-                    continue;
-                }
                 let name = if spec == channels::ROBOT_DESCRIPTION {
                     v1::ROBOT_DESCRIPTION_SCHEMA
                 } else {

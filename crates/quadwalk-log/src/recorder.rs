@@ -10,8 +10,8 @@
 //! follows orders; batches come back for reuse, so steady-state recording allocates nothing.
 
 use crate::channels::index::{
-    BODY_STATE, COMMAND, EVENTS, JOINT_COMMANDS, PHYSICS_STATE, PHYSICS_VERDICT, ROBOT_DESCRIPTION,
-    TF, TF_STATIC,
+    BODY_STATE, COMMAND, EVENTS, IMU, JOINT_COMMANDS, PHYSICS_STATE, PHYSICS_VERDICT,
+    ROBOT_DESCRIPTION, TF, TF_STATIC,
 };
 use crate::channels::{
     CHANNELS, ChannelSpec, LOG_VERSION, METADATA_CALIBRATION, METADATA_LOG_VERSION, METADATA_NAME,
@@ -332,6 +332,31 @@ impl Recorder {
         let msg = crate::encode::event(time_ns, level, source, text);
         let channel = &mut self.channels[EVENTS];
         self.chunk_bytes += append(&mut self.batch, channel, time_ns, &msg);
+        self.after_write()
+    }
+
+    /// Records on `/imu` at `time_ns` (the time of tick `tick`) the IMU sample that tick ran
+    /// on — the gyroscope's `gyro_rad_s` (rad/s) and the accelerometer's `accel_m_s2` (specific
+    /// force, m/s²), body frame (REP-103), each `None` on a step without a sample — and the
+    /// IMU's `status`: `ok`, `lost` (with the reason in `error`, one line) or `absent`
+    /// (`error` empty unless lost). The values are written exactly.
+    ///
+    /// Which steps get a message is the caller's: every sample, and a step without one when
+    /// the status (or its error) changed (see `proto/quadwalk/imu.proto`).
+    pub fn record_imu(
+        &mut self,
+        time_ns: u64,
+        tick: u64,
+        gyro_rad_s: Option<[f32; 3]>,
+        accel_m_s2: Option<[f32; 3]>,
+        status: &str,
+        error: &str,
+    ) -> Result<(), LogError> {
+        self.before_write(time_ns)?;
+        self.messages
+            .update_imu(tick, gyro_rad_s, accel_m_s2, status, error);
+        let channel = &mut self.channels[IMU];
+        self.chunk_bytes += append(&mut self.batch, channel, time_ns, &self.messages.imu);
         self.after_write()
     }
 

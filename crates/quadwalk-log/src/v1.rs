@@ -137,6 +137,9 @@ impl From<BodyState> for proto::BodyState {
             }),
             compensation: Some(v2(m.compensation)),
             ground_speed: m.ground_speed,
+            // Not in logs before version 4, as in a version 2 or 3 log read.
+            attitude: None,
+            levelling: None,
         }
     }
 }

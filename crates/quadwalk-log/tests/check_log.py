@@ -6,9 +6,12 @@ Usage: check_log.py LOG.mcap
 Reads every message with mcap's reader (an independent implementation of the format) and decodes
 it with the schema its channel carries: a FileDescriptorSet through Google's protobuf runtime,
 or, for /robot_description, the ROS 2 definition through mcap-ros2-support. Prints the message count per channel and, for the first /joint_commands message, each
-joint's name, position (its float32 bits) and pulse, and the URDF's length. Exits 0 when every protobuf message
+joint's name, position (its float32 bits) and pulse, the URDF's length, how many /body_state
+messages hold an attitude estimate, and the first /imu sample (its tick, status and the float32
+bits of its angular velocity and linear acceleration). Exits 0 when every protobuf message
 decodes with no unknown field and encodes back to the bytes written, the URDF decodes, and the
-log has quadwalk's channels and `robot` metadata record; 1 on any mismatch; 2 on bad usage.
+log has quadwalk's channels (those of its log version) and `robot` metadata record; 1 on any
+mismatch; 2 on bad usage.
 
 Needs: pip install mcap mcap-protobuf-support mcap-ros2-support (cargo's test `python_mcap_reads_the_log` runs
 this script when QUADWALK_PYTHON names a Python that has them).
@@ -22,14 +25,16 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
+# Every channel: its schema and the first log version that has it.
 CHANNELS = {
-    "/joint_commands": "quadwalk.JointCommands",
-    "/body_state": "quadwalk.BodyState",
-    "/tf": "foxglove.FrameTransforms",
-    "/tf_static": "foxglove.FrameTransforms",
-    "/command": "quadwalk.Command",
-    "/events": "foxglove.Log",
-    "/robot_description": "std_msgs/msg/String",
+    "/joint_commands": ("quadwalk.JointCommands", 2),
+    "/body_state": ("quadwalk.BodyState", 2),
+    "/tf": ("foxglove.FrameTransforms", 2),
+    "/tf_static": ("foxglove.FrameTransforms", 2),
+    "/command": ("quadwalk.Command", 2),
+    "/events": ("foxglove.Log", 2),
+    "/robot_description": ("std_msgs/msg/String", 2),
+    "/imu": ("quadwalk.ImuSample", 4),
 }
 MAX_REPORTED = 10
 
@@ -69,6 +74,9 @@ def main(argv):
     counts = Counter()
     schema_names = {}
     first_joints = None
+    first_imu = None
+    attitudes = 0
+    log_version = None
 
     def problem(text):
         problems.append(text)
@@ -121,6 +129,17 @@ def main(argv):
                 problem(f"{where}: {unknown} field(s) the schema does not define")
             elif decoded.SerializeToString() != message.data:
                 problem(f"{where}: encodes back to other bytes than those written")
+            # (A log of before version 4 has no attitude in its schema.)
+            fields = decoded.DESCRIPTOR.fields_by_name
+            if topic == "/body_state" and "attitude" in fields and decoded.HasField("attitude"):
+                attitudes += 1
+            if topic == "/imu" and first_imu is None and decoded.HasField("angular_velocity"):
+                bits = [
+                    struct.unpack("<I", struct.pack("<f", x))[0]
+                    for v in (decoded.angular_velocity, decoded.linear_acceleration)
+                    for x in (v.x, v.y, v.z)
+                ]
+                first_imu = (decoded.tick, decoded.status, bits)
             if topic == "/joint_commands" and first_joints is None:
                 first_joints = [(j.name, j.position, j.pulse) for j in decoded.joints]
                 if len(first_joints) != 12:
@@ -137,8 +156,14 @@ def main(argv):
                 if key not in keys:
                     problem(f"the `robot` metadata record has no `{key}`")
             print(f"metadata robot: name={robot[0].metadata.get('name', '')!r} keys={keys}")
+            try:
+                log_version = int(robot[0].metadata.get("log_version", ""))
+            except ValueError:
+                problem(f"log_version {robot[0].metadata.get('log_version')!r} is not a number")
 
-    for topic, schema_name in CHANNELS.items():
+    for topic, (schema_name, since) in CHANNELS.items():
+        if log_version is not None and log_version < since:
+            continue
         if topic not in counts:
             problem(f"no {topic} channel")
         elif schema_names.get(topic) != schema_name:
@@ -150,6 +175,10 @@ def main(argv):
         # The position's float bits, to compare exactly with what Rust wrote.
         bits = struct.unpack("<I", struct.pack("<f", position))[0]
         print(f"joint\t{name}\t{bits:#010x}\t{pulse}")
+    print(f"attitude\t{attitudes}")
+    if first_imu is not None:
+        tick, status, bits = first_imu
+        print(f"imu\t{tick}\t{status}\t" + "\t".join(f"{b:#010x}" for b in bits))
     if problems:
         print(f"{path}: {len(problems)} problem(s)", file=sys.stderr)
         return 1

@@ -43,6 +43,8 @@ fn python_mcap_reads_the_log() {
         format!("/body_state\tquadwalk.BodyState\t{n}"),
         format!("/command\tquadwalk.Command\t{commands}"),
         "/events\tfoxglove.Log\t1".to_string(),
+        "/imu\tquadwalk.ImuSample\t0".to_string(),
+        "attitude\t0".to_string(),
         format!("/joint_commands\tquadwalk.JointCommands\t{n}"),
         "/robot_description\tstd_msgs/msg/String\t1".to_string(),
         format!("/tf\tfoxglove.FrameTransforms\t{n}"),
@@ -83,6 +85,66 @@ fn python_mcap_reads_the_log() {
         stderr.contains("/joint_commands message") && stderr.contains("does not define"),
         "{stderr}"
     );
+}
+
+/// A log of a robot with an IMU: Python decodes `/imu` and the attitude in `/body_state` from
+/// the schemas in the file, the sample's values as Rust wrote them.
+#[test]
+#[ignore = "needs a Python with mcap, mcap-protobuf-support and mcap-ros2-support in QUADWALK_PYTHON: `cargo xtask test` runs it"]
+fn python_mcap_reads_the_imu_and_the_attitude() {
+    let python = std::env::var_os("QUADWALK_PYTHON")
+        .map(std::path::PathBuf::from)
+        .expect("QUADWALK_PYTHON must name a Python with the mcap packages");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("imu.mcap");
+    let steps = common::run_balanced(3.0);
+    record(&path, &steps, RecorderOptions::default());
+    let out = check_log(&python, &path);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    let imu = steps.iter().filter(|s| s.imu.is_some()).count();
+    let measured = steps.iter().filter(|s| s.out.measurement.is_some()).count();
+    let (step, sample) = steps
+        .iter()
+        .find_map(|s| s.imu.filter(|i| i.gyro_rad_s.is_some()).map(|i| (s, i)))
+        .unwrap();
+    let bits: Vec<_> = [sample.gyro_rad_s.unwrap(), sample.accel_m_s2.unwrap()]
+        .into_iter()
+        .flatten()
+        .map(|x| format!("{:#010x}", x.to_bits()))
+        .collect();
+    for line in [
+        format!("/imu\tquadwalk.ImuSample\t{imu}"),
+        format!("attitude\t{measured}"),
+        format!("imu\t{}\tok\t{}", step.out.tick, bits.join("\t")),
+    ] {
+        assert!(
+            stdout.lines().any(|l| l == line),
+            "no `{line}` in:\n{stdout}"
+        );
+    }
+}
+
+/// `tests/data/walk-v3.mcap`, of log version 3, still passes: no `/imu` is asked of it.
+#[test]
+#[ignore = "needs a Python with mcap, mcap-protobuf-support and mcap-ros2-support in QUADWALK_PYTHON: `cargo xtask test` runs it"]
+fn python_mcap_reads_a_version_3_log() {
+    let python = std::env::var_os("QUADWALK_PYTHON")
+        .map(std::path::PathBuf::from)
+        .expect("QUADWALK_PYTHON must name a Python with the mcap packages");
+    let log = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/walk-v3.mcap");
+    let out = check_log(&python, &log);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    assert!(
+        stdout
+            .lines()
+            .any(|l| l == "/body_state\tquadwalk.BodyState\t200"),
+        "{stdout}"
+    );
+    assert!(!stdout.contains("/imu"), "{stdout}");
 }
 
 /// A log of a run on the physics: Python decodes its `/physics/state` and `/physics/verdict`

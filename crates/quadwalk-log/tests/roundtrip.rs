@@ -115,6 +115,8 @@ fn message_counts_per_channel() {
             ("/body_state", ("quadwalk.BodyState", n)),
             ("/command", ("quadwalk.Command", commands)),
             ("/events", ("foxglove.Log", 1)),
+            // A run without an IMU: the channel is there, empty.
+            ("/imu", ("quadwalk.ImuSample", 0)),
             ("/joint_commands", ("quadwalk.JointCommands", n)),
             ("/robot_description", ("std_msgs/msg/String", 1)),
             ("/tf", ("foxglove.FrameTransforms", n)),
@@ -250,6 +252,148 @@ fn a_version_1_log_still_reads() {
     assert_eq!(tf.transforms.len(), 17);
     assert!(log.channel("/tf_static").is_none());
     assert_eq!(log.events().count(), 0);
+}
+
+/// A run on a robot with an IMU: `/body_state` holds the attitude estimate each tick ran on
+/// (absent where it had none) and the levelling, `/imu` the samples and the status changes,
+/// all as recorded.
+#[test]
+fn the_attitude_the_levelling_and_the_imu_read_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("balanced.mcap");
+    let steps = common::run_balanced(3.0);
+    record(&path, &steps, RecorderOptions::default());
+    let log = LogReader::open(&path).unwrap();
+
+    let ticks: Vec<_> = log.ticks().collect::<Result<_, _>>().unwrap();
+    assert_eq!(ticks.len(), steps.len());
+    let mut expected = TickMessages::new(&RobotConfig::SEED.geometry);
+    let (mut measured, mut levelled) = (0, 0);
+    for (read, step) in ticks.iter().zip(&steps) {
+        expected.update(step.time_ns, &step.out);
+        assert_eq!(read.body_state, expected.body_state);
+        let body = &read.body_state;
+        match (body.attitude, step.out.measurement) {
+            (Some(a), Some(m)) => {
+                assert_eq!(
+                    (a.roll, a.pitch, a.roll_rate, a.pitch_rate),
+                    (
+                        quantize(m.roll_rad),
+                        quantize(m.pitch_rad),
+                        quantize(m.roll_rate_rps),
+                        quantize(m.pitch_rate_rps)
+                    )
+                );
+                assert!((a.roll - m.roll_rad).abs() <= 0.5 / 1_048_576.0);
+                measured += 1;
+            }
+            (None, None) => {}
+            other => panic!("tick {}: {other:?}", step.out.tick),
+        }
+        let levelling = body.levelling.unwrap();
+        let correction = step.out.levelling_rad;
+        assert_eq!(
+            (levelling.x, levelling.y),
+            (quantize(correction.x), quantize(correction.y))
+        );
+        if levelling.x != 0.0 {
+            levelled += 1;
+        }
+    }
+    // Ticks with and without a measurement, and the body levelling itself.
+    assert!(measured > 100 && measured < steps.len(), "{measured}");
+    assert!(levelled > 100, "{levelled}");
+
+    let imu: Vec<_> = log.imu().collect::<Result<_, _>>().unwrap();
+    let written: Vec<_> = steps
+        .iter()
+        .filter_map(|s| s.imu.map(|imu| (s.time_ns, s.out.tick, imu)))
+        .collect();
+    assert_eq!(imu.len(), written.len());
+    assert_eq!(
+        log.channel(channels::IMU.topic).unwrap().message_count,
+        written.len() as u64
+    );
+    let v = |v: Option<proto::Vector3f>| v.map(|v| [v.x, v.y, v.z]);
+    for (read, (time_ns, tick, step)) in imu.iter().zip(&written) {
+        let m = &read.message;
+        assert_eq!((read.time_ns, m.tick), (*time_ns, *tick));
+        // Exact, not rounded.
+        assert_eq!(v(m.angular_velocity), step.gyro_rad_s);
+        assert_eq!(v(m.linear_acceleration), step.accel_m_s2);
+        assert_eq!(
+            (m.status.as_str(), m.error.as_str()),
+            (step.status, step.error)
+        );
+    }
+    // The status changes: absent once at the start, lost once, ok with every sample.
+    let statuses: Vec<_> = imu
+        .iter()
+        .filter(|m| m.message.angular_velocity.is_none())
+        .map(|m| {
+            (
+                m.message.tick,
+                m.message.status.as_str(),
+                m.message.error.as_str(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        statuses,
+        [(1, "absent", ""), (204, "lost", common::IMU_ERROR)]
+    );
+    assert!(
+        imu.iter()
+            .filter(|m| m.message.angular_velocity.is_some())
+            .all(|m| m.message.status == "ok" && m.message.error.is_empty())
+    );
+}
+
+/// `tests/data/walk-v3.mcap`: 2 s of walking recorded by the recorder of log version 3 (the
+/// seed robot's URDF and calibration, the fixtures' run and event). It must read for good:
+/// no `/imu` channel, no attitude nor levelling in its body states.
+const V3_LOG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/walk-v3.mcap");
+
+#[test]
+fn a_version_3_log_still_reads() {
+    let log = LogReader::open(V3_LOG).unwrap();
+    assert_eq!(log.robot().log_version, 3);
+    assert_eq!(log.robot().name, "quadwalk");
+    assert!(log.robot().urdf.contains("<robot"));
+    assert!(log.channel(channels::IMU.topic).is_none());
+    assert_eq!(log.imu().count(), 0);
+    let ticks: Vec<_> = log.ticks().collect::<Result<_, _>>().unwrap();
+    assert_eq!(ticks.len(), 200);
+    for (i, t) in ticks.iter().enumerate() {
+        assert_eq!(t.joint_commands.tick, i as u64 + 1);
+        assert_eq!(t.time_ns, (i as u64 + 1) * PERIOD_NS);
+        assert_eq!(t.joint_commands.joints.len(), 12);
+        assert_eq!(t.body_state.feet.len(), 4);
+        assert!(t.body_state.pose.is_some() && t.body_state.compensation.is_some());
+        assert_eq!(
+            (t.body_state.attitude, t.body_state.levelling),
+            (None, None)
+        );
+    }
+    assert!(ticks.iter().any(|t| t.body_state.state == "walking"));
+    let commands: Vec<_> = log.commands().collect::<Result<_, _>>().unwrap();
+    assert_eq!(commands.len(), 2);
+    assert_eq!(commands[1].time_ns, 151 * PERIOD_NS);
+    assert_eq!(commands[1].message.steering.unwrap().turn, 0.5);
+    let events: Vec<_> = log.events().collect::<Result<_, _>>().unwrap();
+    assert_eq!(events.len(), 1);
+    assert_eq!(events[0].message.message, common::EVENT);
+    assert_eq!(log.transforms().count(), 200);
+    assert_eq!(
+        log.messages::<FrameTransforms>(channels::TF_STATIC)
+            .next()
+            .unwrap()
+            .unwrap()
+            .message
+            .transforms
+            .len(),
+        STATIC_TRANSFORMS
+    );
 }
 
 #[test]

@@ -19,15 +19,19 @@ fn on_slope(deg: f32, direction_rad: f32) -> PhysicsParams {
     }
 }
 
+/// The robot on `params`, settled: the physics starts it level, so on a slope it first tips
+/// onto the ground at up to 3 rad/s (a fall's rate); half a second standing open loop, then
+/// the feedback on or off.
 fn trial(robot: &Robot, params: PhysicsParams, feedback: bool) -> Result<Trial, String> {
     let mut t = Trial::new(robot, params, 100, Default::default()).map_err(|e| e.to_string())?;
+    t.run(&Command::STAND, 0.5, false);
     t.set_feedback(feedback);
     Ok(t)
 }
 
 fn slopes(robot: &Robot) -> Result<(), String> {
     println!(
-        "# 10° slope, walk gait 0.2 m/s for 10 s; from 3 s on: the true body's mean attitude (the"
+        "# 10° slope (15° where named), walk gait 0.2 m/s for 10 s; from 3 s on: the true body's mean attitude (the"
     );
     println!("# gait's rocking averaged out) and its tilt, rocking included");
     for (name, deg, direction, forward) in [
@@ -35,6 +39,9 @@ fn slopes(robot: &Robot) -> Result<(), String> {
         ("down", -10.0, 0.0, 1.0),
         ("across", 10.0, FRAC_PI_2, 1.0),
         ("standing", 10.0, 0.0, 0.0),
+        ("up 15°", 15.0, 0.0, 1.0),
+        ("down 15°", -15.0, 0.0, 1.0),
+        ("across 15°", 15.0, FRAC_PI_2, 1.0),
         ("flat", 0.0, 0.0, 1.0),
     ] {
         for feedback in [false, true] {
@@ -47,7 +54,7 @@ fn slopes(robot: &Robot) -> Result<(), String> {
             let (v, tilt) =
                 t.run_measuring_tilt(&walking(Gait::Walk, [forward, 0.0, 0.0], 0.2), 10.0, 3.0);
             println!(
-                "{name:9} feedback {:3}  attitude {:5.2}° (roll {:5.2}° pitch {:5.2}°)  tilt mean {:5.2}°  p95 {:5.2}°  max {:5.2}°  fell {:?}  moved {:.2} m",
+                "{name:10} feedback {:3}  attitude {:5.2}° (roll {:5.2}° pitch {:5.2}°)  tilt mean {:5.2}°  p95 {:5.2}°  max {:5.2}°  fell {:?}  moved {:.2} m",
                 if feedback { "on" } else { "off" },
                 tilt.mean_attitude_tilt_rad.to_degrees(),
                 tilt.mean_attitude_rad[0].to_degrees(),
@@ -72,6 +79,7 @@ fn pushed(
 ) -> Result<String, String> {
     let mut t = trial(robot, PhysicsParams::default(), feedback)?;
     t.run(command, 2.0, true);
+    let pushed_at = t.verdict().duration_s;
     t.rig_mut().physics_mut().push([0.0, impulse, 0.0]);
     let mut fallen_at = None;
     for k in 0..300 {
@@ -84,7 +92,7 @@ fn pushed(
     Ok(format!(
         "worst tilt {:5.1}°  physics fell {:?}  core fall event {:?}",
         v.worst_tilt_rad.to_degrees(),
-        v.fell.map(|(t, r)| format!("{:.2} s {r:?}", t - 2.0)),
+        v.fell.map(|(t, r)| format!("{:.2} s {r:?}", t - pushed_at)),
         fallen_at.map(|t| format!("{t:.2} s after the push")),
     ))
 }
@@ -114,15 +122,28 @@ fn falls(robot: &Robot) -> Result<(), String> {
         "large push, standing: {}",
         pushed(robot, &Command::STAND, 4.0, true)?
     );
+    println!(
+        "# set on a 25° slope (beyond the 23° fall tilt: the judge counts it tipped at once),"
+    );
+    println!("# walking commanded for 3 s");
     for feedback in [false, true] {
         let mut t = trial(robot, on_slope(25.0, 0.0), feedback)?;
-        let (v, tilt) = t.run_measuring_tilt(&walking(Gait::Walk, [1.0, 0.0, 0.0], 0.2), 5.0, 0.0);
+        let walk = walking(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
+        let start = t.state().position_m;
+        let mut fallen_at = None;
+        for k in 1..=300 {
+            if t.tick(&walk).state == BodyState::Fallen && fallen_at.is_none() {
+                fallen_at = Some(k as f32 * 0.01);
+            }
+        }
+        let end = t.state().position_m;
         println!(
-            "25° slope uphill, feedback {:3}: state {:?}  tilt mean {:.1}°  physics fell {:?}",
+            "25° slope, feedback {:3}: core state {:?}, fall event at {:?} s, moved {:.2} m, true tilt {:.1}°",
             if feedback { "on" } else { "off" },
             t.last().state,
-            tilt.mean_rad.to_degrees(),
-            v.fell,
+            fallen_at,
+            ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt(),
+            t.state().tilt_rad().to_degrees(),
         );
     }
     Ok(())

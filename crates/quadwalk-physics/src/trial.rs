@@ -26,6 +26,8 @@ pub struct Trial {
     last: TickOutput,
     /// The attitude filter while feedback is on, and whether it is aligned yet.
     feedback: Option<(Attitude, bool)>,
+    /// The IMU reading the last tick's filter took, with feedback on.
+    fed: Option<ImuReading>,
 }
 
 /// The physics, judged: what the board puts out drives it for one control period at a time,
@@ -284,6 +286,7 @@ impl Trial {
             dt_s: 1.0 / rate_hz.max(1) as f32,
             last,
             feedback: None,
+            fed: None,
         };
         push_pose(&mut trial.rig.odometry, &trial.last);
         Ok(trial)
@@ -292,6 +295,7 @@ impl Trial {
     /// One control tick with `command`: the core's output (the measured state is
     /// [`Trial::state`]).
     pub fn tick(&mut self, command: &Command) -> &TickOutput {
+        self.fed = self.feedback.as_ref().map(|_| self.rig.imu_mean);
         let measurement = self.feedback.as_mut().map(|(filter, aligned)| {
             let imu = self.rig.imu_mean;
             if !*aligned {
@@ -308,6 +312,12 @@ impl Trial {
         self.rig
             .period(&self.last, &pulses, true, f64::from(self.dt_s));
         &self.last
+    }
+
+    /// The IMU reading (the mean over the period before) that the last tick's attitude filter
+    /// took; `None` with feedback off.
+    pub fn imu_fed(&self) -> Option<ImuReading> {
+        self.fed
     }
 
     /// Closes the loop through the simulated IMU (on) or runs open loop (off, the default): see

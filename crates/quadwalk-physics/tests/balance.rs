@@ -10,8 +10,12 @@ use quadwalk_model::Robot;
 use quadwalk_physics::{PhysicsParams, Terrain, Trial, walking};
 use std::f32::consts::FRAC_PI_2;
 
+/// The robot on `params`, settled: the physics starts it level, so on a slope it first tips
+/// onto the ground at up to 3 rad/s (a fall's rate, which the balance would take for one);
+/// half a second standing open loop, then the feedback on or off.
 fn trial(params: PhysicsParams, feedback: bool) -> Trial {
     let mut t = Trial::new(&Robot::default_robot(), params, 100, Default::default()).unwrap();
+    t.run(&Command::STAND, 0.5, false);
     t.set_feedback(feedback);
     t
 }

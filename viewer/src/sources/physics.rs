@@ -25,23 +25,61 @@ pub fn params(world: Option<&World>) -> PhysicsParams {
 pub struct PhysicsSim {
     trial: Trial,
     rate_hz: u32,
+    imu: bool,
+    ticks: u64,
 }
 
+/// The simulated IMU feeds the core from this long after the start, seconds: the simulation
+/// starts the robot level, so on a slope it first tips onto the ground, at up to 3 rad/s, a
+/// fall's rate; a robot powered on stands on the slope already (its IMU still starting up).
+pub const SETTLE_S: f64 = 0.5;
+
 impl PhysicsSim {
-    /// The robot standing on the ground of `params`, the core at `rate_hz`.
+    /// The robot standing on the ground of `params`, the core at `rate_hz`; with `imu` the
+    /// simulated IMU feeds the core's balance ([`Trial::set_feedback`]) from [`SETTLE_S`] on.
     pub fn new(
         robot: &Robot,
         params: PhysicsParams,
+        imu: bool,
         rate_hz: u32,
     ) -> Result<PhysicsSim, crate::Error> {
         crate::sources::sim::check_rate(rate_hz)?;
         let trial = Trial::new(robot, params, rate_hz, FallRule::default())
             .map_err(|e| crate::Error::Physics(e.to_string()))?;
-        Ok(PhysicsSim { trial, rate_hz })
+        Ok(PhysicsSim {
+            trial,
+            rate_hz,
+            imu,
+            ticks: 0,
+        })
+    }
+
+    /// The simulated IMU feeds the core.
+    pub fn has_imu(&self) -> bool {
+        self.imu
+    }
+
+    /// What the IMU handed the last tick, as the log's `/imu` takes it: the sample with status
+    /// ok once the feedback runs; none, absent, before it does or without the IMU.
+    pub fn imu(&self) -> (Option<quadwalk_link::ImuSample>, quadwalk_link::ImuStatus) {
+        match self.trial.imu_fed() {
+            Some(r) => (
+                Some(quadwalk_link::ImuSample {
+                    gyro_rad_s: r.gyro_rad_s,
+                    accel_m_s2: r.accel_m_s2,
+                }),
+                quadwalk_link::ImuStatus::Ok,
+            ),
+            None => (None, quadwalk_link::ImuStatus::Absent),
+        }
     }
 
     /// Runs one control tick.
     pub fn step(&mut self, command: &Command) -> &TickOutput {
+        if self.imu && self.ticks == (SETTLE_S * f64::from(self.rate_hz)).round() as u64 {
+            self.trial.set_feedback(true);
+        }
+        self.ticks += 1;
         self.trial.tick(command)
     }
 
@@ -205,14 +243,16 @@ pub struct PhysicsSource {
 }
 
 impl PhysicsSource {
-    /// The robot standing on the ground of `params`, the core at `rate_hz`, logging to `log`.
+    /// The robot standing on the ground of `params` (with its IMU feeding the core: `imu`),
+    /// the core at `rate_hz`, logging to `log`.
     pub fn new(
         robot: Robot,
         params: PhysicsParams,
+        imu: bool,
         rate_hz: u32,
         mut log: crate::logio::LogSession,
     ) -> Result<PhysicsSource, crate::Error> {
-        let sim = PhysicsSim::new(&robot, params, rate_hz)?;
+        let sim = PhysicsSim::new(&robot, params, imu, rate_hz)?;
         log.on_physics();
         let view = true_body(sim.state());
         Ok(PhysicsSource {
@@ -312,6 +352,10 @@ impl crate::sources::Source for PhysicsSource {
             let out = *self.sim.step(&command);
             let at = crate::sources::sim::tick_time_ns(out.tick, rate_hz);
             self.steered.log.record(at, &command, &out)?;
+            let (sample, status) = self.sim.imu();
+            self.steered
+                .log
+                .record_imu(at, out.tick, sample.as_ref(), status)?;
             self.steered
                 .log
                 .record_physics(at, &self.sim.state_message())?;
@@ -414,7 +458,12 @@ impl crate::sources::Source for PhysicsSource {
             }
             Key::Backspace if pressed => {
                 self.report();
-                match PhysicsSim::new(&self.robot, self.params, self.sim.rate_hz()) {
+                match PhysicsSim::new(
+                    &self.robot,
+                    self.params,
+                    self.sim.has_imu(),
+                    self.sim.rate_hz(),
+                ) {
                     Ok(sim) => {
                         self.sim = sim;
                         self.pushes = 0;
@@ -451,7 +500,7 @@ mod tests {
     #[test]
     fn the_true_body_stands_on_its_feet_in_contact() {
         let robot = Robot::default_robot();
-        let mut sim = PhysicsSim::new(&robot, PhysicsParams::default(), 100).unwrap();
+        let mut sim = PhysicsSim::new(&robot, PhysicsParams::default(), true, 100).unwrap();
         for _ in 0..50 {
             sim.step(&Command::STAND);
         }

@@ -139,7 +139,14 @@ fn status(ui: &mut egui::Ui, info: &HudInfo<'_>) -> bool {
             ui.end_row();
         };
         row(ui, "gait", out.gait.name().to_owned());
-        row(ui, "state", out.state.name().to_owned());
+        ui.label("state");
+        let state = RichText::new(out.state.name()).monospace();
+        ui.label(if out.state == quadwalk_core::BodyState::Fallen {
+            state.color(CLAMP_RED)
+        } else {
+            state
+        });
+        ui.end_row();
         if let Some(mode) = info.mode {
             row(ui, "mode", mode.to_owned());
         }
@@ -173,6 +180,31 @@ fn status(ui: &mut egui::Ui, info: &HudInfo<'_>) -> bool {
         );
         let p = out.world_from_body.translation.vector;
         row(ui, "position", format!("{:+.3} {:+.3} m", p.x, p.y));
+        // The balance: the attitude the core measured and how it levels the body; without a
+        // measurement it runs open loop.
+        row(
+            ui,
+            "attitude",
+            match &out.measurement {
+                Some(m) => format!(
+                    "roll {:+.1}° pitch {:+.1}°",
+                    m.roll_rad.to_degrees(),
+                    m.pitch_rad.to_degrees()
+                ),
+                None => "no IMU: open loop".to_owned(),
+            },
+        );
+        if out.measurement.is_some() {
+            row(
+                ui,
+                "levelling",
+                format!(
+                    "roll {:+.1}° pitch {:+.1}°",
+                    out.levelling_rad.x.to_degrees(),
+                    out.levelling_rad.y.to_degrees()
+                ),
+            );
+        }
         row(ui, "fps", format!("{:.0}", info.fps));
     });
     // Long values (paths, the GPU's name) wrap below their key rather than widen the panel.

@@ -3,7 +3,7 @@
 // failing test (clippy only sees that inside `#[test]` functions).
 #![allow(dead_code, clippy::unwrap_used)]
 
-use quadwalk_core::{Body, Command, Gait, Mode, RobotConfig, Steering, TickOutput};
+use quadwalk_core::{Body, Command, Gait, Measurement, Mode, RobotConfig, Steering, TickOutput};
 use quadwalk_log::{EventLevel, Recorder, RecorderOptions, RobotInfo};
 use std::path::Path;
 
@@ -27,11 +27,22 @@ pub fn robot() -> RobotInfo<'static> {
 /// The control period, nanoseconds (100 Hz).
 pub const PERIOD_NS: u64 = 10_000_000;
 
-/// One step of a run: the time, the command received at that tick (if any) and the tick.
+/// One step of a run: the time, the command received at that tick (if any), the tick, and
+/// the `/imu` message of the tick (if any).
 pub struct Step {
     pub time_ns: u64,
     pub command: Option<Command>,
     pub out: TickOutput,
+    pub imu: Option<ImuStep>,
+}
+
+/// What [`record`] records on `/imu` after a tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImuStep {
+    pub gyro_rad_s: Option<[f32; 3]>,
+    pub accel_m_s2: Option<[f32; 3]>,
+    pub status: &'static str,
+    pub error: &'static str,
 }
 
 /// The command schedule at second `t`: walk, walk while turning, trot, stand.
@@ -82,6 +93,69 @@ pub fn run(seconds: f32) -> Vec<Step> {
                 time_ns: i * PERIOD_NS,
                 command: received,
                 out,
+                imu: None,
+            }
+        })
+        .collect()
+}
+
+/// The IMU's error while [`run_balanced`] has it lost.
+pub const IMU_ERROR: &str = "IMU bus: timeout";
+
+/// `seconds` of the scripted run at 100 Hz on a robot with an IMU, the body ticked on the
+/// measured attitude (a robot on a slope, rolled 0.1 rad and pitched -0.05 rad, rocking) with
+/// `/imu` messages as a robot's log has them: the IMU `absent` for the first 0.3 s (one
+/// message), then a sample every tick but three missed ones at 2.0 s (no message) and, from
+/// 2.03 s to 2.5 s, lost (one message; the body open loop).
+pub fn run_balanced(seconds: f32) -> Vec<Step> {
+    let mut body = Body::new(RobotConfig::SEED).unwrap();
+    let ticks = (seconds * 100.0).round() as u64;
+    let mut last: Option<Command> = None;
+    let mut last_status: Option<(&str, &str)> = None;
+    (1..=ticks)
+        .map(|i| {
+            let t = (i - 1) as f32 * 0.01;
+            let command = command_at(t);
+            let received = (last != Some(command)).then_some(command);
+            last = Some(command);
+            let (status, error, sampled) = match t {
+                t if t < 0.295 => ("absent", "", false),
+                t if (1.995..2.025).contains(&t) => ("ok", "", false),
+                t if (2.025..2.495).contains(&t) => ("lost", IMU_ERROR, false),
+                _ => ("ok", "", true),
+            };
+            let rate = 0.2 * (6.0 * t).cos();
+            let measurement = Measurement {
+                roll_rad: 0.1 + 0.01 * (6.0 * t).sin(),
+                pitch_rad: -0.05,
+                roll_rate_rps: 0.06 * (6.0 * t).cos(),
+                pitch_rate_rps: 0.0,
+            };
+            let measured = (status == "ok").then_some(&measurement);
+            let out = body.tick_measured(0.01, &command, measured);
+            let imu = if sampled {
+                Some(ImuStep {
+                    gyro_rad_s: Some([rate, 0.0, 0.01]),
+                    accel_m_s2: Some([-0.49, 0.98, 9.75]),
+                    status,
+                    error,
+                })
+            } else if last_status != Some((status, error)) {
+                Some(ImuStep {
+                    gyro_rad_s: None,
+                    accel_m_s2: None,
+                    status,
+                    error,
+                })
+            } else {
+                None
+            };
+            last_status = Some((status, error));
+            Step {
+                time_ns: i * PERIOD_NS,
+                command: received,
+                out,
+                imu,
             }
         })
         .collect()
@@ -109,6 +183,17 @@ pub fn record_robot(path: &Path, robot: &RobotInfo, steps: &[Step], options: Rec
             rec.record_command(step.time_ns, command).unwrap();
         }
         rec.record_tick(step.time_ns, &step.out).unwrap();
+        if let Some(imu) = &step.imu {
+            rec.record_imu(
+                step.time_ns,
+                step.out.tick,
+                imu.gyro_rad_s,
+                imu.accel_m_s2,
+                imu.status,
+                imu.error,
+            )
+            .unwrap();
+        }
         if step.out.tick == EVENT_TICK {
             rec.record_event(step.time_ns, EventLevel::Warning, "test", EVENT)
                 .unwrap();
@@ -122,8 +207,9 @@ pub const EVENT_TICK: u64 = 42;
 /// Its text.
 pub const EVENT: &str = "the robot reset: watchdog";
 
-/// Writes a file with quadwalk's channels and metadata of `log_version` whose only message is
-/// `/joint_commands`' `message` (none if empty).
+/// Writes a file with quadwalk's channels of `log_version` (those of this version but `/imu`
+/// before version 4) and metadata whose only message is `/joint_commands`' `message` (none if
+/// empty).
 pub fn write_log(path: &Path, log_version: u32, message: &[u8]) {
     let mut w = mcap::Writer::new(std::fs::File::create(path).unwrap()).unwrap();
     w.write_metadata(&mcap::records::Metadata {
@@ -136,6 +222,9 @@ pub fn write_log(path: &Path, log_version: u32, message: &[u8]) {
     .unwrap();
     let mut ids = std::collections::BTreeMap::new();
     for spec in quadwalk_log::channels::CHANNELS {
+        if log_version < 4 && spec == quadwalk_log::channels::IMU {
+            continue;
+        }
         let schema = w
             .add_schema(
                 spec.schema_name,

@@ -102,8 +102,9 @@ impl RobotSession {
     }
 
     /// [`RobotSession::update`] as the window runs it: every telemetry frame recorded into
-    /// `log` at the robot's time, with the command the robot ran it on, and every event queued
-    /// for the log's next tick; `on_tick` sees each telemetry frame after it is recorded.
+    /// `log` at the robot's time (its tick and its IMU), with the command the robot ran it on,
+    /// and every event queued for the log's next tick; `on_tick` sees each telemetry frame
+    /// after it is recorded.
     pub fn update_logged(
         &mut self,
         now: Instant,
@@ -113,7 +114,7 @@ impl RobotSession {
     ) -> Result<(), crate::Error> {
         let mut failure = None;
         self.update(now, command, |t, acked| {
-            if let Err(e) = log.record(t.time_us.saturating_mul(1_000), acked, &t.tick) {
+            if let Err(e) = log.record_telemetry(t, acked) {
                 failure.get_or_insert(e);
             }
             on_tick(t);
@@ -254,8 +255,10 @@ impl RobotSession {
 /// How much a robot's event matters in the log.
 pub fn event_level(event: &quadwalk_link::Event) -> EventLevel {
     match event {
-        quadwalk_link::Event::Fault(_) => EventLevel::Error,
-        quadwalk_link::Event::Watchdog | quadwalk_link::Event::Disarmed => EventLevel::Warning,
+        quadwalk_link::Event::Fault(_) | quadwalk_link::Event::Fall => EventLevel::Error,
+        quadwalk_link::Event::Watchdog
+        | quadwalk_link::Event::Disarmed
+        | quadwalk_link::Event::ImuLost(_) => EventLevel::Warning,
         _ => EventLevel::Info,
     }
 }
@@ -358,6 +361,14 @@ impl Source for RobotSource {
         hud::wrapped(ui, RichText::new(format!("robot on {}", s.port())).strong());
         let phase = s.phase().map_or("unknown", |p| p.name());
         hud::wrapped(ui, RichText::new(format!("phase: {phase}")));
+        if let Some(t) = &s.telemetry {
+            let imu = match t.imu_status {
+                quadwalk_link::ImuStatus::Lost(e) => format!("IMU lost ({e}): open loop"),
+                quadwalk_link::ImuStatus::Absent => "no IMU: open loop".to_owned(),
+                quadwalk_link::ImuStatus::Ok => "IMU ok: balancing".to_owned(),
+            };
+            hud::wrapped(ui, RichText::new(imu));
+        }
         hud::wrapped(ui, RichText::new(s.health.summary()).monospace().small());
         for line in s.events() {
             hud::wrapped(ui, RichText::new(line).small());

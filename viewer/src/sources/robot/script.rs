@@ -159,6 +159,12 @@ pub fn run_script(
                 // As a host run logs it: tick k at k / rate, after the command it ran on.
                 let command = script.command_at(i as f64 / f64::from(rate_hz));
                 log.record(tick_time_ns(i + 1, rate_hz), &command, &tick)?;
+                log.record_imu(
+                    tick_time_ns(i + 1, rate_hz),
+                    tick.tick,
+                    t.imu.as_ref(),
+                    t.imu_status,
+                )?;
                 logged += 1;
             }
             LinkEvent::Report(Report::Ack { seq, step }) => {
