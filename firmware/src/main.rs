@@ -128,6 +128,10 @@ mod app {
             return;
         }
         let now = timer.now();
+        // One sample (or why there is none: not found, a bus error, implausible) for this
+        // step; while the IMU is absent the driver tries to set it up once a second. Read
+        // before the queues are locked, so the USB task is not held up by the IMU's bus.
+        robot.measure(imu.poll(now));
         // Both queues are shared with the USB task only, which runs at a lower priority: the
         // locks cost nothing here, and the received bytes are fed in place.
         (&mut cx.shared.rx, &mut cx.shared.tx).lock(|rx, tx| {
@@ -136,9 +140,6 @@ mod app {
             robot.receive(now, first, &mut out);
             robot.receive(now, second, &mut out);
             rx.clear();
-            // One sample (or why there is none: not found, a bus error, implausible) for this
-            // step; while the IMU is absent the driver tries to set it up once a second.
-            robot.measure(imu.poll(now));
             robot.step(now, &mut out);
         });
         // The step completed: a stalled one never gets here, and the RTWDOG resets the chip.

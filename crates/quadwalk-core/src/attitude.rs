@@ -60,6 +60,8 @@ pub struct Attitude {
     q: [f32; 4],
     /// The integral term, rad/s, body axes.
     integral: [f32; 3],
+    /// Aligned on a reading ([`Attitude::align`]).
+    aligned: bool,
 }
 
 fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
@@ -81,7 +83,32 @@ impl Attitude {
             gains,
             q: [1.0, 0.0, 0.0, 0.0],
             integral: [0.0; 3],
+            aligned: false,
         }
+    }
+
+    /// One IMU sample at the control rate, as the robot takes it: not finite, it is refused
+    /// (`None`, the estimate as it was); the first one aligns the filter ([`Attitude::align`]);
+    /// then one [`Attitude::update`] over `dt_s`, and the estimate as the body takes it
+    /// ([`Attitude::measurement`]). `None` until aligned (an accelerometer reading of zero
+    /// cannot align it).
+    pub fn fuse(
+        &mut self,
+        gyro_rad_s: [f32; 3],
+        accel_m_s2: [f32; 3],
+        dt_s: f32,
+    ) -> Option<Measurement> {
+        if !(finite3(gyro_rad_s) && finite3(accel_m_s2)) {
+            return None;
+        }
+        if !self.aligned {
+            self.align(accel_m_s2);
+        }
+        if !self.aligned {
+            return None;
+        }
+        self.update(gyro_rad_s, accel_m_s2, dt_s);
+        Some(self.measurement(gyro_rad_s))
     }
 
     /// Starts from the accelerometer's `accel_m_s2` alone (roll and pitch from gravity's
@@ -99,6 +126,7 @@ impl Attitude {
         let (sp, cp) = (libm::sinf(0.5 * pitch), libm::cosf(0.5 * pitch));
         self.q = [cr * cp, sr * cp, cr * sp, -sr * sp];
         self.integral = [0.0; 3];
+        self.aligned = true;
     }
 
     /// One update over `dt_s` with the gyroscope's `gyro_rad_s` and the accelerometer's

@@ -101,12 +101,24 @@ impl Measured {
     /// cosine: `cos a · cos b ≥ cos² max(|a|, |b|)`).
     pub(crate) fn cos_tilt_ahead(&self, lookahead_s: f32, within_rad: f32) -> f32 {
         let m = &self.m;
-        let roll = m.roll_rad + m.roll_rate_rps * lookahead_s;
-        let pitch = m.pitch_rad + m.pitch_rate_rps * lookahead_s;
+        // Beyond a right angle the cosine grows again: a look-ahead that far is as over as it
+        // gets.
+        let half_pi = core::f32::consts::FRAC_PI_2;
+        let ahead = |angle: f32, rate: f32| {
+            crate::fpu::clamp(angle + rate * lookahead_s, -half_pi, half_pi)
+        };
+        let roll = ahead(m.roll_rad, m.roll_rate_rps);
+        let pitch = ahead(m.pitch_rad, m.pitch_rate_rps);
         if libm::fabsf(roll) <= within_rad && libm::fabsf(pitch) <= within_rad {
             return 1.0;
         }
         libm::cosf(roll) * libm::cosf(pitch)
+    }
+
+    /// The tilt grows: the rates turn the body further from upright.
+    pub(crate) fn tilting_over(&self) -> bool {
+        let m = &self.m;
+        m.roll_rad * m.roll_rate_rps + m.pitch_rad * m.pitch_rate_rps > 0.0
     }
 
     /// [`Measurement::down_in_body`] from the stored sines and cosines.
@@ -138,8 +150,9 @@ pub struct BalanceParams {
     /// (default 0.5): the ground's slope counts, the gait's rocking does not (projecting along
     /// the rocking made the COM compensation rock the body harder, on the physics).
     pub gravity_filter_s: f32,
-    /// A measured tilt beyond this is a fall, radians. Default 0.40 (23°, the physics' own fall
-    /// rule): beyond what the posture limits can level, short of what the feet can hold.
+    /// A measured tilt beyond this is a fall, radians. Default 0.40 (23°, the figure of the
+    /// physics' fall rule, which it applies to roll and pitch each): beyond what the posture
+    /// limits can level, short of what the feet can hold.
     pub fall_tilt_rad: f32,
     /// Beyond half the fall tilt, the fall test also looks this far ahead at the measured
     /// rates, seconds (default 0.1): a robot toppling fast is caught before it gets there.

@@ -57,6 +57,10 @@ const MIN_TRANSITION: f32 = 0.05;
 /// of the tilt: 78°) into the feet's plane for the COM to be projected along it.
 const MIN_DOWN_Z: f32 = 0.2;
 
+/// Gravity's filtered direction this close to straight down, without a measurement, is
+/// straight down: the COM is projected as without the balance again.
+const GRAVITY_FADED: f32 = 1e-4;
+
 /// The slowest cadence while walking, as a fraction of the maximum speed, so a stop completes.
 const MIN_CADENCE: f32 = 0.1;
 
@@ -545,10 +549,8 @@ impl Body {
         let neutral = LegId::ALL.map(|leg| config.neutral_foot(leg));
         let neutral_radius_m = neutral.iter().map(crate::fpu::norm).sum::<f32>() / 4.0;
         let angles = standing_angles(&config, &neutral, config.stand.height_m)?;
-        let crouch =
-            standing_angles(&config, &neutral, config.balance.crouch_height_m).map_err(|_| {
-                crate::config::ConfigError::OutOfRange(crate::config::ConfigField::Balance)
-            })?;
+        // Validated: within the legs' reach and the servos' limits.
+        let crouch = standing_angles(&config, &neutral, config.balance.crouch_height_m)?;
         let mut body = Body {
             config,
             command: Command::STAND,
@@ -707,12 +709,7 @@ impl Body {
             target.turn = 0.0;
         }
         if self.state.is_servo_driven() {
-            target = Steering {
-                speed_mps: target.speed_mps,
-                ramp: target.ramp,
-                slew_per_s: target.slew_per_s,
-                ..Steering::STAND
-            };
+            target = target.standing_still();
         }
         self.steering
             .slew_toward(&target, dt, self.config.gait.max_speed_mps);
@@ -786,19 +783,16 @@ impl Body {
     }
 
     /// A measured tilt beyond the fall limit (now, or a look-ahead away once beyond half of
-    /// it: the rates' spikes at footfalls do not count near upright) while the body stands or
-    /// walks on its feet.
+    /// it and still tilting over: the rates' spikes at footfalls do not count near upright,
+    /// nor a quick recovery) while the body stands or walks on its feet.
     fn has_fallen(&self) -> bool {
-        let on_feet = matches!(
-            self.state,
-            State::Standing | State::Starting { .. } | State::Walking | State::Stopping { .. }
-        );
         let lookahead_s = self.config.balance.fall_lookahead_s;
-        on_feet
+        !self.state.is_servo_driven()
             && self.measured.is_some_and(|m| {
                 let cos_tilt = m.cos_tilt();
                 cos_tilt < self.cos_fall_tilt
                     || (cos_tilt < self.cos_half_fall_tilt
+                        && m.tilting_over()
                         && m.cos_tilt_ahead(lookahead_s, self.fall_free_rad) < self.cos_fall_tilt)
             })
     }
@@ -810,12 +804,8 @@ impl Body {
             upright_s: 0.0,
         };
         self.settle = ShiftBlend::DONE;
-        self.steering = Steering {
-            speed_mps: self.steering.speed_mps,
-            ramp: self.steering.ramp,
-            slew_per_s: self.steering.slew_per_s,
-            ..Steering::STAND
-        };
+        self.gravity = None;
+        self.steering = self.steering.standing_still();
     }
 
     /// The levelling's correction for this tick: only on the feet, with levelling on; in the
@@ -877,8 +867,10 @@ impl Body {
         let timed_move = self.move_to(to);
         self.state = State::Moving { timed_move, then };
         // The move starts from the joints as they are (any shift included) and ends at home or
-        // at the walking position, with no shift: nothing is left to fade when it is done.
+        // at the walking position, with no shift: nothing is left to fade when it is done, and
+        // gravity's filter starts again on the feet.
         self.settle = ShiftBlend::DONE;
+        self.gravity = None;
     }
 
     fn enter_standing(&mut self) {
@@ -1082,14 +1074,7 @@ impl Body {
                 pose
             }
         };
-        self.gravity = match (&self.measured, self.gravity) {
-            (Some(m), previous) => {
-                let now = pose.footprint_from_body.rotation * m.down_in_body();
-                let k = crate::fpu::clamp(dt / self.config.balance.gravity_filter_s, 0.0, 1.0);
-                Some(previous.map_or(now, |g| g + (now - g) * k))
-            }
-            (None, _) => None,
-        };
+        self.gravity = self.filter_gravity(&pose, dt);
         // None when the body lies too far over for a projection onto its feet's plane to mean
         // anything.
         let down = self.gravity.filter(|d| d.z < -MIN_DOWN_Z);
@@ -1117,6 +1102,29 @@ impl Body {
             levelling_rad: self.level.correction(),
             error,
         }
+    }
+
+    /// Gravity's direction in the footprint frame, low-passed over
+    /// [`crate::BalanceParams::gravity_filter_s`]: from straight down toward the measured one
+    /// while the body is on its feet with a measurement, back toward straight down without
+    /// one (an IMU that stopped), and none once back there (the open-loop path) or while the
+    /// servos are driven.
+    fn filter_gravity(&self, pose: &Pose, dt: f32) -> Option<Vector3<f32>> {
+        const DOWN: Vector3<f32> = Vector3::new(0.0, 0.0, -1.0);
+        if self.state.is_servo_driven() {
+            return None;
+        }
+        let target = self
+            .measured
+            .map(|m| pose.footprint_from_body.rotation * m.down_in_body());
+        if target.is_none() && self.gravity.is_none() {
+            return None;
+        }
+        let k = crate::fpu::clamp(dt / self.config.balance.gravity_filter_s, 0.0, 1.0);
+        let g = self.gravity.unwrap_or(DOWN);
+        let next = g + (target.unwrap_or(DOWN) - g) * k;
+        let back = target.is_none() && (next - DOWN).norm_squared() < GRAVITY_FADED * GRAVITY_FADED;
+        (!back).then_some(next)
     }
 
     /// `Home` and `Moving`: the servos follow `deg`, the feet go where the legs put them, and
@@ -1548,5 +1556,156 @@ mod tests {
             assert!((r - 0.2 * roll).abs() < 1e-4 && (p - 0.2 * pitch).abs() < 1e-4);
             assert!((y - 0.2 * yaw).abs() < 1e-4);
         }
+    }
+
+    fn tilted(roll_rad: f32, pitch_rad: f32) -> Measurement {
+        Measurement {
+            roll_rad,
+            pitch_rad,
+            ..Measurement::default()
+        }
+    }
+
+    /// `ticks` ticks of `command` with `measurement`, the last output.
+    fn run_measured(
+        body: &mut Body,
+        command: &Command,
+        measurement: Option<&Measurement>,
+        ticks: usize,
+    ) -> TickOutput {
+        let mut out = body.tick_measured(DT, command, measurement);
+        for _ in 1..ticks {
+            out = body.tick_measured(DT, command, measurement);
+        }
+        out
+    }
+
+    #[test]
+    fn a_measurement_that_is_not_finite_is_none() {
+        let mut a = Body::new(RobotConfig::SEED).unwrap();
+        let mut b = a.clone();
+        let nan = tilted(f32::NAN, 0.1);
+        for _ in 0..200 {
+            let x = a.tick_measured(DT, &walk(1.0, 0.0), Some(&nan));
+            let y = b.tick(DT, &walk(1.0, 0.0));
+            assert_eq!(x, y);
+            assert!(x.measurement.is_none());
+        }
+    }
+
+    #[test]
+    fn levelling_turns_the_body_against_the_slope_within_the_posture_limits() {
+        let mut body = Body::new(RobotConfig::SEED).unwrap();
+        // Standing on ground pitched 0.1 rad nose up: the body's measured pitch is the
+        // ground's plus the correction.
+        let mut out = body.tick(DT, &Command::STAND);
+        for _ in 0..400 {
+            let m = tilted(0.0, -0.1 + out.levelling_rad.y);
+            out = body.tick_measured(DT, &Command::STAND, Some(&m));
+        }
+        assert!(
+            (out.levelling_rad.y - 0.1).abs() < 1e-3,
+            "{:?}",
+            out.levelling_rad
+        );
+        let q = out.world_from_body.rotation;
+        let [_, pitch, _] = crate::roll_pitch_yaw([q.w, q.i, q.j, q.k]);
+        assert!((pitch - 0.1).abs() < 1e-3, "{pitch}");
+        // A roll of 0.3 rad (below the fall tilt, still): held at the 0.2 rad limit.
+        for _ in 0..400 {
+            let m = tilted(0.3 + out.levelling_rad.x, 0.0);
+            out = body.tick_measured(DT, &Command::STAND, Some(&m));
+        }
+        assert_eq!(out.state, BodyState::Standing);
+        assert!(
+            (out.levelling_rad.x + 0.2).abs() < 1e-6,
+            "{:?}",
+            out.levelling_rad
+        );
+        // The IMU gone: the correction fades back to exactly none.
+        out = run_measured(&mut body, &Command::STAND, None, 1000);
+        assert_eq!(out.levelling_rad, Vector2::zeros());
+        assert_eq!(out.world_from_body.rotation, UnitQuaternion::identity());
+    }
+
+    #[test]
+    fn on_a_slope_the_com_is_projected_downhill() {
+        let mut level = Body::new(RobotConfig::SEED).unwrap();
+        let mut sloped = level.clone();
+        let a = run_measured(&mut level, &Command::STAND, None, 200);
+        // Nose up 0.15 rad, levelling off (the body stays parallel to the ground).
+        sloped.config.balance.levelling = false;
+        let b = run_measured(&mut sloped, &Command::STAND, Some(&tilted(0.0, -0.15)), 200);
+        let shift = b.com_ground_m.x - a.com_ground_m.x;
+        // Back by about the COM's height times tan 0.15.
+        let expected = -a.com_m.z.abs().max(0.1) * libm::tanf(0.15);
+        assert!(
+            shift < 0.0 && (shift / expected - 1.0).abs() < 0.5,
+            "{shift} vs {expected}"
+        );
+        assert!(b.stability_margin_m < a.stability_margin_m);
+    }
+
+    #[test]
+    fn a_fall_crouches_and_it_stands_up_once_upright_with_no_motion_commanded() {
+        let mut body = Body::new(RobotConfig::SEED).unwrap();
+        let upright = tilted(0.0, 0.0);
+        let out = run_measured(&mut body, &walk(1.0, 0.0), Some(&upright), 100);
+        assert_eq!(out.state, BodyState::Walking);
+        let out = body.tick_measured(DT, &walk(1.0, 0.0), Some(&tilted(0.5, 0.0)));
+        assert_eq!(out.state, BodyState::Fallen);
+        assert_eq!(out.levelling_rad, Vector2::zeros());
+        // Upright and released: down for a second more, then the move to the walking position.
+        let out = run_measured(&mut body, &Command::STAND, Some(&upright), 90);
+        assert_eq!(out.state, BodyState::Fallen);
+        let out = run_measured(&mut body, &Command::STAND, Some(&upright), 20);
+        assert_eq!(out.state, BodyState::Moving);
+        let out = run_measured(&mut body, &Command::STAND, Some(&upright), 300);
+        assert_eq!(out.state, BodyState::Standing);
+        // Fallen again, upright, but walking still commanded: it stays down, the crouch held;
+        // released, it gets up at once.
+        body.tick_measured(DT, &Command::STAND, Some(&tilted(0.5, 0.0)));
+        let crouched = run_measured(&mut body, &walk(1.0, 0.0), Some(&upright), 300);
+        assert_eq!(crouched.state, BodyState::Fallen);
+        let out = body.tick_measured(DT, &walk(1.0, 0.0), Some(&upright));
+        assert_eq!(out.joints, crouched.joints);
+        let out = body.tick_measured(DT, &Command::STAND, Some(&upright));
+        assert_eq!(out.state, BodyState::Moving);
+        let out = run_measured(&mut body, &Command::STAND, Some(&upright), 300);
+        assert_eq!(out.state, BodyState::Standing);
+        // Without a measurement, a fallen body stays down until sent home.
+        body.tick_measured(DT, &Command::STAND, Some(&tilted(0.0, 0.6)));
+        let out = run_measured(&mut body, &Command::STAND, None, 300);
+        assert_eq!(out.state, BodyState::Fallen);
+        let home = Command {
+            mode: Mode::Home,
+            ..Command::STAND
+        };
+        let out = run_measured(&mut body, &home, None, 400);
+        assert_eq!(out.state, BodyState::Home);
+    }
+
+    #[test]
+    fn a_quick_recovery_is_not_a_fall_but_tipping_over_fast_is() {
+        let cfg = RobotConfig::SEED;
+        // 0.3 rad (past half the fall tilt) and turning back upright fast: no fall.
+        let mut body = Body::new(cfg).unwrap();
+        let back = Measurement {
+            roll_rate_rps: -6.0,
+            ..tilted(0.3, 0.0)
+        };
+        assert_eq!(
+            body.tick_measured(DT, &Command::STAND, Some(&back)).state,
+            BodyState::Standing
+        );
+        // Going over at the same rate: a fall before the tilt gets there.
+        let over = Measurement {
+            roll_rate_rps: 6.0,
+            ..tilted(0.3, 0.0)
+        };
+        assert_eq!(
+            body.tick_measured(DT, &Command::STAND, Some(&over)).state,
+            BodyState::Fallen
+        );
     }
 }

@@ -336,15 +336,7 @@ impl RobotConfig {
         if self.stand.height_m >= l.femur_m + l.tibia_m {
             return Err(ConfigError::OutOfRange(ConfigField::StandHeight));
         }
-        // The crouch below the standing height and within the legs' reach (straight below the
-        // femur axis the foot is reachable down to |femur − tibia|).
-        let crouch = self.balance.crouch_height_m;
-        if !self.balance.is_valid()
-            || crouch >= self.stand.height_m
-            || crouch <= libm::fabsf(l.femur_m - l.tibia_m)
-        {
-            return Err(ConfigError::OutOfRange(ConfigField::Balance));
-        }
+
         let mut used = [false; 16];
         for leg in LegId::ALL {
             for joint in Joint::ALL {
@@ -360,7 +352,35 @@ impl RobotConfig {
                 }
             }
         }
+        // The safe crouch below the standing height, every foot at its neutral point within
+        // the leg's reach and every servo within its limits (so after the servos' own checks).
+        if !self.balance.is_valid()
+            || self.balance.crouch_height_m >= self.stand.height_m
+            || !self.crouch_fits()
+        {
+            return Err(ConfigError::OutOfRange(ConfigField::Balance));
+        }
         Ok(())
+    }
+}
+
+impl RobotConfig {
+    /// Every foot at its neutral point `crouch_height_m` below the body is reachable, and no
+    /// servo clamps there.
+    fn crouch_fits(&self) -> bool {
+        LegId::ALL.iter().all(|leg| {
+            let n = self.neutral_foot(*leg);
+            let foot = nalgebra::Vector3::new(n.x, n.y, -self.balance.crouch_height_m);
+            crate::leg::inverse_kinematics(&self.geometry, *leg, &foot).is_ok_and(|angles| {
+                Joint::ALL.iter().all(|joint| {
+                    !self
+                        .servo(*leg, *joint)
+                        .command(angles.get(*joint))
+                        .clamp
+                        .is_clamped()
+                })
+            })
+        })
     }
 }
 
@@ -499,6 +519,12 @@ mod tests {
                 leg: LegId::RightRear,
                 joint: Joint::Coax
             })
+        );
+        let mut c = RobotConfig::SEED;
+        c.balance.crouch_height_m = 0.02;
+        assert_eq!(
+            c.validate(),
+            Err(ConfigError::OutOfRange(ConfigField::Balance))
         );
         let mut c = RobotConfig::SEED;
         c.servos[1][2].min_deg = 300.0;

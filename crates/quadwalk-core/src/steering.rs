@@ -142,6 +142,17 @@ impl Steering {
         Ok(())
     }
 
+    /// These inputs' speed, ramp and slew rate, and otherwise [`Steering::STAND`]: no motion and
+    /// no posture.
+    pub fn standing_still(&self) -> Steering {
+        Steering {
+            speed_mps: self.speed_mps,
+            ramp: self.ramp,
+            slew_per_s: self.slew_per_s,
+            ..Steering::STAND
+        }
+    }
+
     /// Moves `self` toward `target`, each input by at most `target.slew_per_s · dt` (the speed by
     /// that fraction of `max_speed_mps`). `ramp` and `slew_per_s` take the target's value at once.
     pub fn slew_toward(&mut self, target: &Steering, dt: f32, max_speed_mps: f32) {

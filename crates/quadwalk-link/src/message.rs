@@ -344,8 +344,8 @@ pub enum ImuError {
     NotFound,
     /// A transfer with the IMU failed.
     Bus(BusError),
-    /// The part answered with a reading that cannot be a real one (not finite, or every axis at
-    /// full scale).
+    /// The part answered with a reading that cannot be a real one (not finite; or its burst all
+    /// zeros, all ones, or every axis at full scale: a part asleep or just reset, a line held).
     Implausible,
 }
 
@@ -362,7 +362,9 @@ impl core::fmt::Display for ImuError {
 /// What the robot knows of its IMU: the balance runs only while it is [`ImuStatus::Ok`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ImuStatus {
-    /// No reading since power-up: no IMU is fitted (or the board layer has none); open loop.
+    /// No sample since power-up, and nothing answered at the IMU's address
+    /// ([`ImuError::NotFound`]) or the board layer hands in no readings: no IMU is fitted; open
+    /// loop.
     Absent,
     /// Readings arrive; the attitude estimate is handed to the body.
     Ok,

@@ -487,3 +487,25 @@ fn errors_from_a_directory_name_the_files() {
     check(&e, &path, e.line(), "zero lies outside the limits");
     assert!(e.line().is_some());
 }
+
+#[test]
+fn a_balance_out_of_range_names_its_table() {
+    let line = line_of(TOML, "[balance]", "[balance]");
+    for (from, to) in [
+        // The upright tilt must stay below the fall tilt.
+        ("upright_tilt_rad = 0.17", "upright_tilt_rad = 0.5"),
+        // A crouch the legs cannot reach (femur and tibia differ by 30 mm).
+        ("crouch_height_m = 0.09", "crouch_height_m = 0.02"),
+        // A crouch above the standing height.
+        ("crouch_height_m = 0.09", "crouch_height_m = 0.2"),
+        ("level_gain_per_s = 2.0", "level_gain_per_s = 0.0"),
+    ] {
+        let bad = replace_after(TOML, "[balance]", from, to);
+        check(
+            &toml_error(&bad),
+            TOML_NAME,
+            Some(line),
+            "Balance is out of range",
+        );
+    }
+}

@@ -7,26 +7,17 @@
 
 use quadwalk_core::{BodyState, Command, Gait};
 use quadwalk_model::Robot;
-use quadwalk_physics::{PhysicsParams, Terrain, Trial, walking};
+use quadwalk_physics::{PhysicsParams, Trial, walking};
 use std::f32::consts::FRAC_PI_2;
 use std::process::ExitCode;
 
 /// The robot on a `deg`-degree slope that rises along `direction_rad`, already on it.
 fn on_slope(deg: f32, direction_rad: f32) -> PhysicsParams {
-    PhysicsParams {
-        terrain: Terrain::slope_under(deg.to_radians(), direction_rad),
-        ..PhysicsParams::default()
-    }
+    PhysicsParams::on_slope(deg.to_radians(), direction_rad)
 }
 
-/// The robot on `params`, settled: the physics starts it level, so on a slope it first tips
-/// onto the ground at up to 3 rad/s (a fall's rate); half a second standing open loop, then
-/// the feedback on or off.
 fn trial(robot: &Robot, params: PhysicsParams, feedback: bool) -> Result<Trial, String> {
-    let mut t = Trial::new(robot, params, 100, Default::default()).map_err(|e| e.to_string())?;
-    t.run(&Command::STAND, 0.5, false);
-    t.set_feedback(feedback);
-    Ok(t)
+    Trial::settled(robot, params, feedback).map_err(|e| e.to_string())
 }
 
 fn slopes(robot: &Robot) -> Result<(), String> {

@@ -103,6 +103,15 @@ impl Default for PhysicsParams {
 }
 
 impl PhysicsParams {
+    /// The defaults on [`crate::Terrain::slope_under`]: a slope of `angle_rad` rising along
+    /// `direction_rad`, the robot already on it.
+    pub fn on_slope(angle_rad: f32, direction_rad: f32) -> PhysicsParams {
+        PhysicsParams {
+            terrain: crate::Terrain::slope_under(angle_rad, direction_rad),
+            ..PhysicsParams::default()
+        }
+    }
+
     fn validate(&self) -> Result<(), PhysicsError> {
         let bad = PhysicsError::BadParameter;
         if !(self.gravity_m_s2.is_finite() && self.gravity_m_s2 >= 0.0) {

@@ -24,8 +24,8 @@ pub struct Trial {
     rig: Rig,
     dt_s: f32,
     last: TickOutput,
-    /// The attitude filter while feedback is on, and whether it is aligned yet.
-    feedback: Option<(Attitude, bool)>,
+    /// The attitude filter while feedback is on.
+    feedback: Option<Attitude>,
     /// The IMU reading the last tick's filter took, with feedback on.
     fed: Option<ImuReading>,
 }
@@ -296,15 +296,11 @@ impl Trial {
     /// [`Trial::state`]).
     pub fn tick(&mut self, command: &Command) -> &TickOutput {
         self.fed = self.feedback.as_ref().map(|_| self.rig.imu_mean);
-        let measurement = self.feedback.as_mut().map(|(filter, aligned)| {
-            let imu = self.rig.imu_mean;
-            if !*aligned {
-                filter.align(imu.accel_m_s2);
-                *aligned = true;
-            }
-            filter.update(imu.gyro_rad_s, imu.accel_m_s2, self.dt_s);
-            filter.measurement(imu.gyro_rad_s)
-        });
+        let imu = self.rig.imu_mean;
+        let measurement = self
+            .feedback
+            .as_mut()
+            .and_then(|filter| filter.fuse(imu.gyro_rad_s, imu.accel_m_s2, self.dt_s));
         self.last = self
             .body
             .tick_measured(self.dt_s, command, measurement.as_ref());
@@ -323,7 +319,22 @@ impl Trial {
     /// Closes the loop through the simulated IMU (on) or runs open loop (off, the default): see
     /// the module documentation. Turning it on starts a fresh filter.
     pub fn set_feedback(&mut self, on: bool) {
-        self.feedback = on.then(|| (Attitude::new(self.body.config().balance.attitude), false));
+        self.feedback = on.then(|| Attitude::new(self.body.config().balance.attitude));
+    }
+
+    /// The robot of `robot` on `params` at 100 Hz, settled, then with the feedback on or off:
+    /// the simulation starts the robot level, so on a slope it first tips onto the ground, at
+    /// up to 3 rad/s (a fall's rate, which the balance would take for one); it stands half a
+    /// second open loop first, as a robot powered on stands while its IMU starts up.
+    pub fn settled(
+        robot: &Robot,
+        params: PhysicsParams,
+        feedback: bool,
+    ) -> Result<Trial, PhysicsError> {
+        let mut t = Trial::new(robot, params, 100, FallRule::default())?;
+        t.run(&Command::STAND, 0.5, false);
+        t.set_feedback(feedback);
+        Ok(t)
     }
 
     /// A fresh trial of `robot` on `params` at 100 Hz with the default fall rule, `command` run

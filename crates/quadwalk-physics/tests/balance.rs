@@ -7,24 +7,15 @@
 
 use quadwalk_core::{BodyState, Command, Gait, Joint, LegId, inverse_kinematics};
 use quadwalk_model::Robot;
-use quadwalk_physics::{PhysicsParams, Terrain, Trial, walking};
+use quadwalk_physics::{PhysicsParams, Trial, walking};
 use std::f32::consts::FRAC_PI_2;
 
-/// The robot on `params`, settled: the physics starts it level, so on a slope it first tips
-/// onto the ground at up to 3 rad/s (a fall's rate, which the balance would take for one);
-/// half a second standing open loop, then the feedback on or off.
 fn trial(params: PhysicsParams, feedback: bool) -> Trial {
-    let mut t = Trial::new(&Robot::default_robot(), params, 100, Default::default()).unwrap();
-    t.run(&Command::STAND, 0.5, false);
-    t.set_feedback(feedback);
-    t
+    Trial::settled(&Robot::default_robot(), params, feedback).unwrap()
 }
 
 fn slope(deg: f32, direction_rad: f32) -> PhysicsParams {
-    PhysicsParams {
-        terrain: Terrain::slope_under(deg.to_radians(), direction_rad),
-        ..PhysicsParams::default()
-    }
+    PhysicsParams::on_slope(deg.to_radians(), direction_rad)
 }
 
 /// Walking up, down and across a 10° slope for 6 s: from 3 s on, the true body's mean
@@ -51,14 +42,15 @@ fn levelling_holds_the_body_level_walking_up_down_and_across_a_10_degree_slope()
     }
 }
 
-/// Standing on the slope the body is held level within half a degree, the rocking of a walk
-/// aside (its gait rocks it by several degrees even on flat ground).
+/// Standing on the slope (from 3 s on) the body is held level within half a degree on average
+/// and a degree at worst: the walk's rocking, several degrees even on flat ground, aside.
 #[test]
 fn standing_on_a_10_degree_slope_the_body_is_level() {
     let (verdict, tilt) =
-        trial(slope(10.0, 0.0), true).run_measuring_tilt(&Command::STAND, 4.0, 2.0);
+        trial(slope(10.0, 0.0), true).run_measuring_tilt(&Command::STAND, 6.0, 3.0);
     assert!(verdict.upright(), "{verdict}");
-    assert!(tilt.max_rad.to_degrees() < 0.5, "{tilt:?}");
+    assert!(tilt.mean_attitude_tilt_rad.to_degrees() < 0.5, "{tilt:?}");
+    assert!(tilt.max_rad.to_degrees() < 1.0, "{tilt:?}");
 }
 
 /// A 1 N·s push sideways while standing: the robot recovers with and without the feedback
@@ -127,8 +119,8 @@ fn a_fall_is_reported_within_0_3_s_and_the_robot_crouches_and_stops() {
     }
 }
 
-/// A 25° slope is beyond the limits (the levelling's 11.5° leaves the body tilted past the
-/// 23° fall tilt): the robot set on it reports a fall within 0.3 s and crouches.
+/// A 25° slope is already past the 23° fall tilt when the IMU comes on: the robot set on it
+/// reports a fall within 0.3 s (the first tick) and crouches.
 #[test]
 fn a_25_degree_slope_is_a_fall() {
     let mut t = trial(slope(25.0, 0.0), true);

@@ -20,6 +20,7 @@ pub const IMU_LOST_AFTER: u8 = 3;
 /// attitude filter, the status.
 #[derive(Clone, Debug)]
 struct Sensing {
+    gains: quadwalk_core::AttitudeGains,
     filter: Attitude,
     status: ImuStatus,
     /// The reading [`Robot::measure`] handed in for the next step.
@@ -35,6 +36,7 @@ struct Sensing {
 impl Sensing {
     fn new(config: &RobotConfig) -> Sensing {
         Sensing {
+            gains: config.balance.attitude,
             filter: Attitude::new(config.balance.attitude),
             status: ImuStatus::Absent,
             pending: None,
@@ -44,35 +46,26 @@ impl Sensing {
         }
     }
 
-    /// Takes the step's reading into the filter over `dt_s`; the event when the IMU's status
-    /// changed (found, or lost).
+    /// Takes the step's reading into the filter over `dt_s` (and the steps it missed since the
+    /// last sample); the event when the IMU's status changed (found, or lost).
     fn step(&mut self, dt_s: f32) -> Option<Event> {
         let reading = self.pending.take();
         self.sample = None;
         match reading {
             Some(Ok(sample)) => {
-                let [gx, gy, gz] = sample.gyro_rad_s;
-                let [ax, ay, az] = sample.accel_m_s2;
-                if !(gx.is_finite()
-                    && gy.is_finite()
-                    && gz.is_finite()
-                    && ax.is_finite()
-                    && ay.is_finite()
-                    && az.is_finite())
-                {
+                // The first sample (or the first after a loss, the filter fresh) aligns it.
+                let since_s = dt_s * f32::from(self.misses.saturating_add(1));
+                let Some(estimate) =
+                    self.filter
+                        .fuse(sample.gyro_rad_s, sample.accel_m_s2, since_s)
+                else {
                     return self.miss(ImuError::Implausible);
-                }
+                };
                 let found = self.status != ImuStatus::Ok;
-                if found {
-                    // The first sample (or the first after a loss): roll and pitch from gravity.
-                    self.filter.align(sample.accel_m_s2);
-                }
-                self.filter
-                    .update(sample.gyro_rad_s, sample.accel_m_s2, dt_s);
                 self.sample = Some(sample);
                 self.status = ImuStatus::Ok;
                 self.misses = 0;
-                self.estimate = Some(self.filter.measurement(sample.gyro_rad_s));
+                self.estimate = Some(estimate);
                 found.then_some(Event::ImuOk)
             }
             Some(Err(error)) => self.miss(error),
@@ -89,6 +82,9 @@ impl Sensing {
                     return None;
                 }
             }
+            // Nothing at the address, and never was: no IMU is fitted (the telemetry says
+            // absent; nothing was lost).
+            ImuStatus::Absent if error == ImuError::NotFound => return None,
             ImuStatus::Absent => {}
             ImuStatus::Lost(_) => {
                 self.status = ImuStatus::Lost(error);
@@ -97,6 +93,9 @@ impl Sensing {
         }
         self.status = ImuStatus::Lost(error);
         self.estimate = None;
+        self.misses = 0;
+        // Found again, it starts afresh from the accelerometer.
+        self.filter = Attitude::new(self.gains);
         Some(Event::ImuLost(error))
     }
 }

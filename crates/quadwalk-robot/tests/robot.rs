@@ -1686,10 +1686,23 @@ fn readings_are_fused_a_lost_imu_is_reported_and_a_found_one_used_again() {
 }
 
 #[test]
-fn an_imu_never_found_is_reported_once() {
+fn an_imu_never_found_is_absent_and_a_failing_bus_is_reported_once() {
+    // Nothing at the address: no IMU fitted. The telemetry says absent; no event.
     let mut rig = ready_rig();
     for _ in 0..50 {
         rig.robot.measure(Err(quadwalk_link::ImuError::NotFound));
+        rig.step();
+    }
+    assert_eq!(rig.robot.imu_status(), quadwalk_link::ImuStatus::Absent);
+    assert!(
+        rig.events()
+            .iter()
+            .all(|(_, e)| !matches!(e, Event::ImuLost(_)))
+    );
+    // The IMU's bus failing is something else: reported once, then held.
+    let stuck = quadwalk_link::ImuError::Bus(BusError::StuckBus);
+    for _ in 0..50 {
+        rig.robot.measure(Err(stuck));
         rig.step();
     }
     let lost: Vec<_> = rig
@@ -1700,7 +1713,7 @@ fn an_imu_never_found_is_reported_once() {
     assert_eq!(lost.len(), 1, "{lost:?}");
     assert_eq!(
         rig.robot.imu_status(),
-        quadwalk_link::ImuStatus::Lost(quadwalk_link::ImuError::NotFound)
+        quadwalk_link::ImuStatus::Lost(stuck)
     );
 }
 
@@ -1730,6 +1743,21 @@ fn a_measured_fall_is_reported_and_the_body_stops_in_the_crouch() {
     let fell = fell.expect("no fall event");
     assert!((7..=14).contains(&fell), "fell at step {fell}");
     assert_eq!(rig.robot.last_tick().state, BodyState::Fallen);
+    // Lying there, walking still commanded: no step; the servos reach the crouch and hold it.
+    for k in 0..150 {
+        if k % 10 == 0 {
+            let _ = rig.ask(now_command(walk(1.0, 0.0)));
+        }
+        rig.robot.measure(Ok(still_imu(1.2)));
+        rig.step();
+        assert_eq!(rig.robot.last_tick().state, BodyState::Fallen);
+    }
+    let writes = rig.robot.bus().writes();
+    let held = &writes[writes.len() - 50..];
+    assert!(
+        held.windows(2).all(|w| w[0] == w[1]),
+        "the servos still move"
+    );
     assert_eq!(
         rig.events()
             .iter()

@@ -60,10 +60,7 @@ fn the_robot_application_stands_and_walks_the_simulated_robot() {
 #[test]
 fn on_a_slope_the_robot_application_levels_the_body_from_the_imu() {
     let files = quadwalk_model::Robot::default_robot();
-    let params = PhysicsParams {
-        terrain: quadwalk_physics::Terrain::slope_under(10f32.to_radians(), 0.0),
-        ..PhysicsParams::default()
-    };
+    let params = PhysicsParams::on_slope(10f32.to_radians(), 0.0);
     let mut tilts = Vec::new();
     for imu in [true, false] {
         let robot = VirtualRobot::spawn(Options {

@@ -8,7 +8,9 @@
 //! the control task takes: the boot, walking in every gait with telemetry every step (the
 //! largest frame), scheduled commands, garbage and cut frames, servo-bus failures (retries,
 //! failed steps, the fault state, the outputs-off retry), `Arm`, calibration moves and a body
-//! reset. Before it starts, the 64 KiB below the stack pointer are painted with a pattern;
+//! reset, with the IMU's reading handed in before every step as the firmware does (the
+//! MPU-6050 driver's `poll` on the same simulated bus, then a scripted sample: levelling, a lost
+//! IMU, a fall and the stand-up). Before it starts, the 64 KiB below the stack pointer are painted with a pattern;
 //! afterwards the lowest overwritten word gives the deepest the stack went. It prints
 //! `stack_bytes=N`, the depth from the entry of the control step (the stack pointer there)
 //! to the deepest word written, and `stack_bytes_from_main` (the harness's frames included),
@@ -22,9 +24,11 @@ use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use embedded_hal::i2c::{ErrorKind, ErrorType, I2c, NoAcknowledgeSource, Operation};
 use panic_semihosting as _;
-use quadwalk_core::{Command, Gait, Joint, LegId, Mode, RobotConfig};
-use quadwalk_link::{Action, HostMessage, MAX_FRAME, Request, encode};
-use quadwalk_robot::{Instant, NoOutputEnable, Pca9685Bus, Phase, Robot, Settings, Transmit};
+use quadwalk_core::{BodyState, Command, Gait, Joint, LegId, Mode, RobotConfig};
+use quadwalk_link::{Action, HostMessage, ImuError, ImuSample, MAX_FRAME, Request, encode};
+use quadwalk_robot::{
+    Instant, Mpu6050, NoOutputEnable, Pca9685Bus, Phase, Robot, Settings, Transmit,
+};
 
 /// Bytes painted below the stack pointer.
 const PAINTED: u32 = 64 * 1024;
@@ -59,6 +63,35 @@ impl I2c for Bus {
     }
 }
 
+/// The IMU's own bus (LPI2C3 on the robot): an MPU-6050 that answers every transfer, its
+/// WHO_AM_I with the part's identity and every other read with a plausible word, so the
+/// driver sets it up and reads bursts as on the robot.
+struct ImuBus;
+
+impl ErrorType for ImuBus {
+    type Error = ErrorKind;
+}
+
+impl I2c for ImuBus {
+    fn transaction(&mut self, _: u8, ops: &mut [Operation<'_>]) -> Result<(), ErrorKind> {
+        let mut register = 0u8;
+        for op in ops {
+            match op {
+                Operation::Write(b) => register = b.first().copied().unwrap_or(0),
+                Operation::Read(b) => {
+                    for (i, byte) in b.iter_mut().enumerate() {
+                        *byte = match register {
+                            quadwalk_robot::imu::reg::WHO_AM_I => 0x68,
+                            _ => (i as u8).wrapping_mul(29).wrapping_add(register),
+                        };
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The firmware's transmit queue: whole frames while they fit, emptied every step.
 struct Tx {
     buf: [u8; TX_CAPACITY],
@@ -84,14 +117,42 @@ type AppRobot = Robot<Pca9685Bus<Bus, NoOutputEnable>>;
 /// at the same depth).
 static CONTROL_SP: AtomicU32 = AtomicU32::new(u32::MAX);
 
-/// One control step as the firmware's control task runs it.
+/// One control step as the firmware's control task runs it: the IMU's poll (its result
+/// replaced by the script's `reading`: [`ImuBus`]'s words are no motion), the received bytes,
+/// the step.
 #[inline(never)]
-fn control(robot: &mut AppRobot, rx: &[u8], tx: &mut Tx, now: Instant) {
+fn control(
+    robot: &mut AppRobot,
+    imu: &mut Mpu6050<ImuBus>,
+    reading: Result<ImuSample, ImuError>,
+    (rx, tx): (&[u8], &mut Tx),
+    now: Instant,
+) {
     CONTROL_SP.fetch_min(cortex_m::register::msp::read(), Ordering::Relaxed);
+    core::hint::black_box(imu.poll(now)).ok();
+    robot.measure(reading);
     tx.len = 0;
     robot.receive(now, rx, tx);
     robot.step(now, tx);
     core::hint::black_box(tx.len);
+}
+
+/// The IMU on a body rolled by `roll` rad, rolling at `rate` rad/s (`None`: no answer).
+fn reading(imu: Option<(f32, f32)>) -> Result<ImuSample, ImuError> {
+    let (roll, rate) = imu.ok_or(ImuError::NotFound)?;
+    let g = 9.806_65;
+    Ok(ImuSample {
+        gyro_rad_s: [rate, -0.01, 0.0],
+        accel_m_s2: [0.0, g * libm_sin(roll), g * libm_cos(roll)],
+    })
+}
+
+/// Small-angle sine and cosine (enough for a scripted tilt; the harness has no libm).
+fn libm_sin(x: f32) -> f32 {
+    x - x * x * x / 6.0
+}
+fn libm_cos(x: f32) -> f32 {
+    1.0 - x * x / 2.0 + x * x * x * x / 24.0
 }
 
 /// The host's side: frames for the next step.
@@ -126,20 +187,29 @@ impl Host {
     }
 }
 
-/// Every path of the control task (see the crate docs).
 #[inline(never)]
-fn workload(robot: &mut AppRobot, tx: &mut Tx, host: &mut Host) -> u64 {
+/// Every path of the control task; the steps run, and whether the scripted fall was one and
+/// the body stood up again after it.
+fn workload(robot: &mut AppRobot, tx: &mut Tx, host: &mut Host) -> (u64, bool) {
     let mut t_us = 0u64;
-    let mut step = |robot: &mut AppRobot, host: &mut Host, n: u32| {
-        for _ in 0..n {
-            t_us += 10_000;
-            let rx = host.rx.get(..host.len).unwrap_or(&[]);
-            control(robot, rx, tx, Instant::from_micros(t_us));
-            host.len = 0;
-            host.send(Request::Ping { host_time_us: t_us });
-        }
-    };
-    step(robot, host, 250);
+    let mut imu = Mpu6050::new(ImuBus, quadwalk_robot::imu::ADDRESS_AD0_LOW);
+    // The IMU's roll and roll rate for the steps that follow (`None`: it does not answer).
+    let mut roll: Option<(f32, f32)> = Some((0.05, 0.0));
+    let mut step =
+        |robot: &mut AppRobot, host: &mut Host, n: u32, set: Option<Option<(f32, f32)>>| {
+            if let Some(r) = set {
+                roll = r;
+            }
+            for _ in 0..n {
+                t_us += 10_000;
+                let rx = host.rx.get(..host.len).unwrap_or(&[]);
+                let now = Instant::from_micros(t_us);
+                control(robot, &mut imu, reading(roll), (rx, tx), now);
+                host.len = 0;
+                host.send(Request::Ping { host_time_us: t_us });
+            }
+        };
+    step(robot, host, 250, None);
     for gait in Gait::NAMED {
         host.send(Request::Command {
             command: Command {
@@ -148,7 +218,7 @@ fn workload(robot: &mut AppRobot, tx: &mut Tx, host: &mut Host) -> u64 {
             },
             at_step: None,
         });
-        step(robot, host, 150);
+        step(robot, host, 150, None);
     }
     let next = robot.steps() + 5;
     for k in 0..16 {
@@ -158,15 +228,34 @@ fn workload(robot: &mut AppRobot, tx: &mut Tx, host: &mut Host) -> u64 {
         });
     }
     host.garbage(700);
-    step(robot, host, 40);
+    step(robot, host, 40, None);
+    // The IMU stops answering (lost: open loop), then comes back.
+    step(robot, host, 10, Some(None));
+    step(robot, host, 10, Some(Some((0.05, 0.0))));
     // Bus failures: retries, failed steps, the fault state, outputs off pending.
     FAIL.store(2, Ordering::Relaxed);
-    step(robot, host, 2);
+    step(robot, host, 2, None);
     FAIL.store(40, Ordering::Relaxed);
-    step(robot, host, 10);
-    step(robot, host, 10);
+    step(robot, host, 10, None);
+    step(robot, host, 10, None);
     host.send(Request::Action(Action::Arm));
-    step(robot, host, 250);
+    step(robot, host, 250, None);
+    // Walking, a fall (the crouch), upright and standing up again.
+    host.send(Request::Command {
+        command: Command::walk(0.9, 0.0),
+        at_step: None,
+    });
+    step(robot, host, 50, None);
+    step(robot, host, 40, Some(Some((1.0, 2.0))));
+    let fell = robot.last_tick().state == BodyState::Fallen;
+    host.send(Request::Command {
+        command: Command::STAND,
+        at_step: None,
+    });
+    // Righted (the gyroscope sees it), then still.
+    step(robot, host, 45, Some(Some((0.0, -2.0))));
+    step(robot, host, 250, Some(Some((0.0, 0.0))));
+    let stood_up = robot.last_tick().state == BodyState::Standing;
     // Calibration, then Arm again.
     host.send(Request::Command {
         command: Command {
@@ -175,20 +264,20 @@ fn workload(robot: &mut AppRobot, tx: &mut Tx, host: &mut Host) -> u64 {
         },
         at_step: None,
     });
-    step(robot, host, 150);
+    step(robot, host, 150, None);
     host.send(Request::ServoMove {
         leg: LegId::RightFront,
         joint: Joint::Femur,
         servo_deg: 120.0,
     });
-    step(robot, host, 20);
+    step(robot, host, 20, None);
     host.send(Request::Action(Action::Arm));
-    step(robot, host, 250);
+    step(robot, host, 250, None);
     host.send(Request::Action(Action::ResetBody));
-    step(robot, host, 20);
+    step(robot, host, 20, None);
     host.send(Request::Action(Action::Disarm));
-    step(robot, host, 5);
-    robot.steps()
+    step(robot, host, 5, None);
+    (robot.steps(), fell && stood_up)
 }
 
 #[entry]
@@ -223,7 +312,7 @@ fn main() -> ! {
         };
         addr += 4;
     }
-    let steps = workload(robot, tx, host);
+    let (steps, fall_path) = workload(robot, tx, host);
     let mut lowest = base;
     let mut addr = bottom;
     while addr < base {
@@ -237,7 +326,8 @@ fn main() -> ! {
         addr += 4;
     }
     let entry = CONTROL_SP.load(Ordering::Relaxed);
-    let ok = robot.phase() == Phase::Disarmed && lowest > bottom && entry < base;
+    let ok = robot.phase() == Phase::Disarmed && fall_path && lowest > bottom && entry < base;
+    hprintln!("fall_and_stand_up={}", fall_path);
     hprintln!("steps={}", steps);
     hprintln!("faults={}", robot.faults());
     // From the control function's entry down to the deepest word written (its callers'
