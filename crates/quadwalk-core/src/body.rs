@@ -549,7 +549,7 @@ impl Body {
         let neutral = LegId::ALL.map(|leg| config.neutral_foot(leg));
         let neutral_radius_m = neutral.iter().map(crate::fpu::norm).sum::<f32>() / 4.0;
         let angles = standing_angles(&config, &neutral, config.stand.height_m)?;
-        // Validated: within the legs' reach and the servos' limits.
+        // Validated: within the legs' reach (a servo short of it holds its limit).
         let crouch = standing_angles(&config, &neutral, config.balance.crouch_height_m)?;
         let mut body = Body {
             config,

@@ -353,7 +353,7 @@ impl RobotConfig {
             }
         }
         // The safe crouch below the standing height, every foot at its neutral point within
-        // the leg's reach and every servo within its limits (so after the servos' own checks).
+        // the leg's reach.
         if !self.balance.is_valid()
             || self.balance.crouch_height_m >= self.stand.height_m
             || !self.crouch_fits()
@@ -365,21 +365,14 @@ impl RobotConfig {
 }
 
 impl RobotConfig {
-    /// Every foot at its neutral point `crouch_height_m` below the body is reachable, and no
-    /// servo clamps there.
+    /// Every foot at its neutral point `crouch_height_m` below the body is within the leg's
+    /// reach. (A servo whose limits stop short of the crouch holds its limit there, as for the
+    /// walking position.)
     fn crouch_fits(&self) -> bool {
         LegId::ALL.iter().all(|leg| {
             let n = self.neutral_foot(*leg);
             let foot = nalgebra::Vector3::new(n.x, n.y, -self.balance.crouch_height_m);
-            crate::leg::inverse_kinematics(&self.geometry, *leg, &foot).is_ok_and(|angles| {
-                Joint::ALL.iter().all(|joint| {
-                    !self
-                        .servo(*leg, *joint)
-                        .command(angles.get(*joint))
-                        .clamp
-                        .is_clamped()
-                })
-            })
+            crate::leg::inverse_kinematics(&self.geometry, *leg, &foot).is_ok()
         })
     }
 }

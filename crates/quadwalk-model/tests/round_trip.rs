@@ -220,6 +220,9 @@ fn config() -> impl Strategy<Value = RobotConfig> {
         c.servo_move_speed_dps = r.2;
         c.pca9685.frequency_hz = r.3;
         c.gait.com_compensation = r.5;
+        // The crouch below the standing height (and, mostly, within reach).
+        c.balance.crouch_height_m = 0.75 * c.stand.height_m;
+        c.balance.level_gain_per_s = r.2 / 100.0;
         for (i, (zero, below, above, home, offset, reverse, negative)) in
             servos.into_iter().enumerate()
         {
