@@ -62,7 +62,19 @@ pub struct Attitude {
     integral: [f32; 3],
     /// Aligned on a reading ([`Attitude::align`]).
     aligned: bool,
+    /// [`Attitude::fuse`]'s accelerometer readings so far toward its alignment, and how many.
+    align_sum: [f32; 3],
+    align_n: u8,
 }
+
+/// Consecutive readings of a robot standing still that [`Attitude::fuse`] averages before it
+/// aligns the filter (0.1 s at 100 Hz).
+pub const ALIGN_SAMPLES: u8 = 10;
+
+/// A reading is of a robot standing still when its rates are below this, rad/s, and its
+/// specific force within the gate. A walking robot's accelerometer is no guide to "down": on
+/// the physics, period means of 2 to 28 m/s², and those near 1 g off by up to 10°.
+pub const STILL_RAD_S: f32 = 0.1;
 
 fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [
@@ -84,14 +96,18 @@ impl Attitude {
             q: [1.0, 0.0, 0.0, 0.0],
             integral: [0.0; 3],
             aligned: false,
+            align_sum: [0.0; 3],
+            align_n: 0,
         }
     }
 
     /// One IMU sample at the control rate, as the robot takes it: not finite, it is refused
-    /// (`None`, the estimate as it was); the first one aligns the filter ([`Attitude::align`]);
-    /// then one [`Attitude::update`] over `dt_s`, and the estimate as the body takes it
-    /// ([`Attitude::measurement`]). `None` until aligned (an accelerometer reading of zero
-    /// cannot align it).
+    /// (`None`, the estimate as it was). The filter first aligns ([`Attitude::align`]) on the
+    /// mean of [`ALIGN_SAMPLES`] readings in a row of a robot standing still ([`STILL_RAD_S`],
+    /// the gate), answering `None` meanwhile (a robot powered on stands still while it homes;
+    /// one that lost its IMU while walking runs open loop until it stands); then each sample is
+    /// one [`Attitude::update`] over `dt_s` and the estimate as the body takes it
+    /// ([`Attitude::measurement`]).
     pub fn fuse(
         &mut self,
         gyro_rad_s: [f32; 3],
@@ -102,10 +118,23 @@ impl Attitude {
             return None;
         }
         if !self.aligned {
-            self.align(accel_m_s2);
-        }
-        if !self.aligned {
-            return None;
+            let [gx, gy, gz] = gyro_rad_s;
+            let still = self.within_gate(accel_m_s2)
+                && gx * gx + gy * gy + gz * gz < STILL_RAD_S * STILL_RAD_S;
+            if still {
+                for (s, a) in self.align_sum.iter_mut().zip(accel_m_s2) {
+                    *s += a;
+                }
+                self.align_n = self.align_n.saturating_add(1);
+            } else {
+                self.align_sum = [0.0; 3];
+                self.align_n = 0;
+            }
+            if self.align_n < ALIGN_SAMPLES {
+                return None;
+            }
+            self.align(self.align_sum);
+            return self.aligned.then(|| self.measurement(gyro_rad_s));
         }
         self.update(gyro_rad_s, accel_m_s2, dt_s);
         Some(self.measurement(gyro_rad_s))
@@ -140,10 +169,7 @@ impl Attitude {
         let mut rate = gyro_rad_s;
         let [ax, ay, az] = accel_m_s2;
         let n = sqrtf(ax * ax + ay * ay + az * az);
-        let g = self.gains.gravity_m_s2;
-        let gated =
-            finite3(accel_m_s2) && n > 0.0 && libm::fabsf(n - g) <= self.gains.accel_gate * g;
-        if gated {
+        if self.within_gate(accel_m_s2) {
             let measured = [ax / n, ay / n, az / n];
             // Up (the world's z) in the body's axes, from the estimate.
             let estimated = [
@@ -168,6 +194,15 @@ impl Attitude {
         if norm.is_finite() && norm > 0.0 {
             self.q = next.map(|c| c / norm);
         }
+    }
+
+    /// A reading the accelerometer's correction takes: finite, its magnitude within the gate
+    /// of gravity's.
+    fn within_gate(&self, accel_m_s2: [f32; 3]) -> bool {
+        let [ax, ay, az] = accel_m_s2;
+        let n = sqrtf(ax * ax + ay * ay + az * az);
+        let g = self.gains.gravity_m_s2;
+        finite3(accel_m_s2) && n > 0.0 && libm::fabsf(n - g) <= self.gains.accel_gate * g
     }
 
     /// The orientation, `[w, x, y, z]`.

@@ -7,7 +7,7 @@
 
 use quadwalk_core::{BodyState, Command, Gait};
 use quadwalk_model::Robot;
-use quadwalk_physics::{PhysicsParams, Trial, walking};
+use quadwalk_physics::{Feature, PhysicsParams, Terrain, Trial, walking};
 use std::f32::consts::FRAC_PI_2;
 use std::process::ExitCode;
 
@@ -113,28 +113,41 @@ fn falls(robot: &Robot) -> Result<(), String> {
         "large push, standing: {}",
         pushed(robot, &Command::STAND, 4.0, true)?
     );
-    println!(
-        "# set on a 25° slope (beyond the 23° fall tilt: the judge counts it tipped at once),"
-    );
-    println!("# walking commanded for 3 s");
+    println!("# walking from flat ground onto a 25° slope (0.25 m ahead), 10 s");
     for feedback in [false, true] {
-        let mut t = trial(robot, on_slope(25.0, 0.0), feedback)?;
+        let params = PhysicsParams {
+            terrain: Terrain {
+                feature: Feature::Slope {
+                    angle_rad: 25f32.to_radians(),
+                },
+                direction_rad: 0.0,
+                start_m: 0.25,
+            },
+            ..PhysicsParams::default()
+        };
+        let mut t = trial(robot, params, feedback)?;
         let walk = walking(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
-        let start = t.state().position_m;
         let mut fallen_at = None;
-        for k in 1..=300 {
+        let mut at_fall = t.state().position_m;
+        for k in 1..=1000 {
             if t.tick(&walk).state == BodyState::Fallen && fallen_at.is_none() {
                 fallen_at = Some(k as f32 * 0.01);
+                at_fall = t.state().position_m;
             }
         }
         let end = t.state().position_m;
+        let moved_after = if fallen_at.is_some() {
+            ((end[0] - at_fall[0]).powi(2) + (end[1] - at_fall[1]).powi(2)).sqrt()
+        } else {
+            0.0
+        };
         println!(
-            "25° slope, feedback {:3}: core state {:?}, fall event at {:?} s, moved {:.2} m, true tilt {:.1}°",
+            "25° ahead, feedback {:3}: core state {:?}, fall event at {:?} s, moved {:.2} m after it; {}",
             if feedback { "on" } else { "off" },
             t.last().state,
             fallen_at,
-            ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt(),
-            t.state().tilt_rad().to_degrees(),
+            moved_after,
+            t.verdict(),
         );
     }
     Ok(())

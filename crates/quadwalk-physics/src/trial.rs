@@ -322,10 +322,11 @@ impl Trial {
         self.feedback = on.then(|| Attitude::new(self.body.config().balance.attitude));
     }
 
-    /// The robot of `robot` on `params` at 100 Hz, settled, then with the feedback on or off:
-    /// the simulation starts the robot level, so on a slope it first tips onto the ground, at
-    /// up to 3 rad/s (a fall's rate, which the balance would take for one); it stands half a
-    /// second open loop first, as a robot powered on stands while its IMU starts up.
+    /// The robot of `robot` on `params` at 100 Hz, settled, with the feedback on or off, as a
+    /// robot powered on stands while its IMU starts up: the simulation starts the robot level,
+    /// so on a slope it first tips onto the ground, at up to 3 rad/s (a fall's rate, which the
+    /// balance would take for one); it stands half a second open loop, then 0.2 s more with
+    /// the feedback as asked (the filter aligns on the readings of a robot standing still).
     pub fn settled(
         robot: &Robot,
         params: PhysicsParams,
@@ -334,6 +335,7 @@ impl Trial {
         let mut t = Trial::new(robot, params, 100, FallRule::default())?;
         t.run(&Command::STAND, 0.5, false);
         t.set_feedback(feedback);
+        t.run(&Command::STAND, 0.2, false);
         Ok(t)
     }
 

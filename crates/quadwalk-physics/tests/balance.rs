@@ -119,12 +119,45 @@ fn a_fall_is_reported_within_0_3_s_and_the_robot_crouches_and_stops() {
     }
 }
 
-/// A 25° slope is already past the 23° fall tilt when the IMU comes on: the robot set on it
-/// reports a fall within 0.3 s (the first tick) and crouches.
+/// Walking from flat ground onto a 25° slope, beyond the 23° fall tilt: the fall is reported
+/// within 0.3 s of the true body passing 23° (or before), and the walk stops there.
 #[test]
-fn a_25_degree_slope_is_a_fall() {
-    let mut t = trial(slope(25.0, 0.0), true);
+fn walking_onto_a_25_degree_slope_is_a_fall() {
+    let params = PhysicsParams {
+        terrain: quadwalk_physics::Terrain {
+            feature: quadwalk_physics::Feature::Slope {
+                angle_rad: 25f32.to_radians(),
+            },
+            direction_rad: 0.0,
+            start_m: 0.25,
+        },
+        ..PhysicsParams::default()
+    };
+    let mut t = trial(params, true);
     let walk = walking(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
-    let fell = (1..=30).find(|_| t.tick(&walk).state == BodyState::Fallen);
-    assert!(fell.is_some(), "no fall reported on 25°");
+    let limit = Robot::default_robot().config.balance.fall_tilt_rad;
+    let (mut past_limit, mut fallen) = (None, None);
+    for k in 0..1000u32 {
+        let out = *t.tick(&walk);
+        if past_limit.is_none() && t.state().tilt_rad() > limit {
+            past_limit = Some(k);
+        }
+        if out.state == BodyState::Fallen {
+            fallen = Some(k);
+            break;
+        }
+    }
+    let fallen = fallen.expect("no fall reported walking onto 25°");
+    eprintln!("true tilt past {limit} rad at tick {past_limit:?}, fall reported at tick {fallen}");
+    if let Some(past) = past_limit {
+        assert!(
+            fallen <= past + 30,
+            "reported {} ms late",
+            (fallen - past) * 10
+        );
+    }
+    // No further step: the state holds for a second of the walk command.
+    for _ in 0..100 {
+        assert_eq!(t.tick(&walk).state, BodyState::Fallen);
+    }
 }

@@ -53,18 +53,19 @@ impl Sensing {
         self.sample = None;
         match reading {
             Some(Ok(sample)) => {
-                // The first sample (or the first after a loss, the filter fresh) aligns it.
-                let since_s = dt_s * f32::from(self.misses.saturating_add(1));
-                let Some(estimate) =
-                    self.filter
-                        .fuse(sample.gyro_rad_s, sample.accel_m_s2, since_s)
-                else {
+                let finite = |v: [f32; 3]| v.iter().all(|x| x.is_finite());
+                if !(finite(sample.gyro_rad_s) && finite(sample.accel_m_s2)) {
                     return self.miss(ImuError::Implausible);
-                };
-                let found = self.status != ImuStatus::Ok;
+                }
                 self.sample = Some(sample);
-                self.status = ImuStatus::Ok;
+                // The first samples (or the first after a loss, the filter fresh) align it.
+                let since_s = dt_s * f32::from(self.misses.saturating_add(1));
                 self.misses = 0;
+                let estimate = self
+                    .filter
+                    .fuse(sample.gyro_rad_s, sample.accel_m_s2, since_s)?;
+                let found = self.status != ImuStatus::Ok;
+                self.status = ImuStatus::Ok;
                 self.estimate = Some(estimate);
                 found.then_some(Event::ImuOk)
             }

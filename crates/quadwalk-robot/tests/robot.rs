@@ -1669,9 +1669,12 @@ fn readings_are_fused_a_lost_imu_is_reported_and_a_found_one_used_again() {
     rig.step();
     assert_eq!(rig.robot.imu_status(), quadwalk_link::ImuStatus::Lost(nack));
     assert!(rig.robot.last_tick().measurement.is_none());
-    // Back: found again.
-    rig.robot.measure(Ok(still_imu(0.0)));
-    rig.step();
+    // Back: found again, once the filter has aligned on the readings of a robot standing
+    // still.
+    for _ in 0..quadwalk_core::attitude::ALIGN_SAMPLES {
+        rig.robot.measure(Ok(still_imu(0.0)));
+        rig.step();
+    }
     assert_eq!(rig.robot.imu_status(), quadwalk_link::ImuStatus::Ok);
     let imu_events: Vec<Event> = rig
         .events()

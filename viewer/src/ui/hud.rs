@@ -191,7 +191,7 @@ fn status(ui: &mut egui::Ui, info: &HudInfo<'_>) -> bool {
                     m.roll_rad.to_degrees(),
                     m.pitch_rad.to_degrees()
                 ),
-                None => "no IMU: open loop".to_owned(),
+                None => "no estimate: open loop".to_owned(),
             },
         );
         if out.measurement.is_some() {
