@@ -94,6 +94,22 @@ fn imu_error(status: ImuStatus) -> String {
     }
 }
 
+/// The `/imu` message of tick `tick`'s `sample` and `status` (`error`: [`imu_error`]'s).
+fn imu_record<'a>(
+    tick: u64,
+    sample: Option<&ImuSample>,
+    status: ImuStatus,
+    error: &'a str,
+) -> quadwalk_log::ImuRecord<'a> {
+    quadwalk_log::ImuRecord {
+        tick,
+        gyro_rad_s: sample.map(|s| s.gyro_rad_s),
+        accel_m_s2: sample.map(|s| s.accel_m_s2),
+        status: status.name(),
+        error,
+    }
+}
+
 /// A run's ticks served live to Foxglove (`--foxglove ADDR`): the channels, messages and log
 /// times of its log, over Foxglove's WebSocket protocol, whether or not a file is written.
 /// Sending never waits on the network.
@@ -143,14 +159,9 @@ impl LiveLog {
         status: ImuStatus,
     ) {
         if self.imu.due(sample, status) {
-            self.server.record_imu(
-                at_ns,
-                tick,
-                sample.map(|s| s.gyro_rad_s),
-                sample.map(|s| s.accel_m_s2),
-                status.name(),
-                &imu_error(status),
-            );
+            let error = imu_error(status);
+            self.server
+                .record_imu(at_ns, &imu_record(tick, sample, status, &error));
         }
     }
 }
@@ -259,14 +270,10 @@ impl TickLog {
         if !self.imu.due(sample, status) {
             return Ok(());
         }
-        Ok(self.recorder.record_imu(
-            at_ns,
-            tick,
-            sample.map(|s| s.gyro_rad_s),
-            sample.map(|s| s.accel_m_s2),
-            status.name(),
-            &imu_error(status),
-        )?)
+        let error = imu_error(status);
+        Ok(self
+            .recorder
+            .record_imu(at_ns, &imu_record(tick, sample, status, &error))?)
     }
 
     /// Records what the physics measured at `at_ns` (a log made by
@@ -900,16 +907,22 @@ mod tests {
         assert_ne!(a, b);
     }
 
-    #[test]
-    fn a_log_of_version_1_replays() {
-        let path = Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../crates/quadwalk-log/tests/data/walk-v1.mcap"
-        ));
-        let replay = load_replay(path, &RobotConfig::SEED).unwrap();
-        assert_eq!(replay.frames.len(), 150);
+    /// The log test data file `name` (`crates/quadwalk-log/tests/data`), replayed: its
+    /// `frames` frames at 100 Hz of the robot `quadwalk`.
+    fn replayed(name: &str, frames: usize) -> Replay {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../crates/quadwalk-log/tests/data")
+            .join(name);
+        let replay = load_replay(&path, &RobotConfig::SEED).unwrap();
+        assert_eq!(replay.frames.len(), frames);
         assert_eq!(replay.rate_hz, 100);
         assert_eq!(replay.robot_name, "quadwalk");
+        replay
+    }
+
+    #[test]
+    fn a_log_of_version_1_replays() {
+        let replay = replayed("walk-v1.mcap", 150);
         let last = &replay.frames[149];
         assert_eq!(last.out.tick, 150);
         assert!((last.time_s - 1.5).abs() < 1e-9);
@@ -923,14 +936,7 @@ mod tests {
     /// A log of version 3 (before the IMU): it replays open loop, no levelling.
     #[test]
     fn a_log_of_version_3_replays() {
-        let path = Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../crates/quadwalk-log/tests/data/walk-v3.mcap"
-        ));
-        let replay = load_replay(path, &RobotConfig::SEED).unwrap();
-        assert_eq!(replay.frames.len(), 200);
-        assert_eq!(replay.rate_hz, 100);
-        assert_eq!(replay.robot_name, "quadwalk");
+        let replay = replayed("walk-v3.mcap", 200);
         for frame in &replay.frames {
             assert_eq!(frame.out.measurement, None);
             assert_eq!(frame.out.levelling_rad, Vector2::zeros());

@@ -17,6 +17,26 @@ pub const TRANSFORMS_PER_TICK: usize = 1 + 3 * 4;
 /// Transforms in `/tf_static`: each leg's foot, fixed to its tibia.
 pub const STATIC_TRANSFORMS: usize = 4;
 
+/// One `/imu` message ([`crate::Recorder::record_imu`]; with the feature `live`, also
+/// `LiveServer::record_imu`):
+/// the IMU sample tick `tick` ran on — the gyroscope's `gyro_rad_s` (rad/s) and the
+/// accelerometer's `accel_m_s2` (specific force, m/s²), body frame (REP-103), each `None` on
+/// a step without a sample — and the IMU's `status`: `ok`, `lost` (with the reason in `error`,
+/// one line) or `absent` (`error` empty unless lost). The values are written exactly.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImuRecord<'a> {
+    /// The control tick the sample fed.
+    pub tick: u64,
+    /// Angular rate, rad/s.
+    pub gyro_rad_s: Option<[f32; 3]>,
+    /// Specific force, m/s².
+    pub accel_m_s2: Option<[f32; 3]>,
+    /// `ok`, `lost` or `absent`.
+    pub status: &'a str,
+    /// Why it is lost; empty otherwise.
+    pub error: &'a str,
+}
+
 /// The messages of one tick, reused from tick to tick.
 #[derive(Clone, Debug)]
 pub struct TickMessages {
@@ -146,20 +166,13 @@ impl TickMessages {
     /// Fills `/imu` (every value exact): the sample of tick `tick` — the gyroscope's
     /// `gyro_rad_s` and the accelerometer's `accel_m_s2`, body frame, each `None` without a
     /// sample — and the IMU's `status` (`ok`, `lost` or `absent`) with, when lost, its `error`.
-    pub fn update_imu(
-        &mut self,
-        tick: u64,
-        gyro_rad_s: Option<[f32; 3]>,
-        accel_m_s2: Option<[f32; 3]>,
-        status: &str,
-        error: &str,
-    ) {
+    pub fn update_imu(&mut self, imu: &ImuRecord<'_>) {
         let msg = &mut self.imu;
-        msg.tick = tick;
-        msg.angular_velocity = gyro_rad_s.map(exact3);
-        msg.linear_acceleration = accel_m_s2.map(exact3);
-        set_text(&mut msg.status, status);
-        set_text(&mut msg.error, error);
+        msg.tick = imu.tick;
+        msg.angular_velocity = imu.gyro_rad_s.map(exact3);
+        msg.linear_acceleration = imu.accel_m_s2.map(exact3);
+        set_text(&mut msg.status, imu.status);
+        set_text(&mut msg.error, imu.error);
     }
 
     fn update_tf(&mut self, time_ns: u64, out: &TickOutput) {

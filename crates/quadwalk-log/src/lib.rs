@@ -108,8 +108,8 @@ mod v1;
 
 pub use channels::LOG_VERSION;
 pub use encode::{
-    BODY_FRAME, EventLevel, STATIC_TRANSFORMS, TRANSFORMS_PER_TICK, TickMessages, WORLD_FRAME,
-    event, mode_name, quantize, timestamp,
+    BODY_FRAME, EventLevel, ImuRecord, STATIC_TRANSFORMS, TRANSFORMS_PER_TICK, TickMessages,
+    WORLD_FRAME, event, mode_name, quantize, timestamp,
 };
 pub use error::LogError;
 pub use foxglove::messages::FrameTransforms;

@@ -308,15 +308,7 @@ impl LiveServer {
     /// nothing.
     ///
     /// [`Recorder::record_imu`]: crate::Recorder::record_imu
-    pub fn record_imu(
-        &mut self,
-        time_ns: u64,
-        tick: u64,
-        gyro_rad_s: Option<[f32; 3]>,
-        accel_m_s2: Option<[f32; 3]>,
-        status: &str,
-        error: &str,
-    ) {
+    pub fn record_imu(&mut self, time_ns: u64, imu: &crate::ImuRecord<'_>) {
         if !self.before_send(time_ns) {
             return;
         }
@@ -324,8 +316,7 @@ impl LiveServer {
         if !channel.has_sinks() {
             return;
         }
-        self.messages
-            .update_imu(tick, gyro_rad_s, accel_m_s2, status, error);
+        self.messages.update_imu(imu);
         send(channel, &mut self.buffer, time_ns, &self.messages.imu);
     }
 
@@ -452,7 +443,14 @@ mod tests {
         for tick in 1..=10u64 {
             live.record_tick(tick * 10_000_000, &body.tick(0.01, &Command::STAND));
             let sample = Some([0.0, 0.0, 9.81]);
-            live.record_imu(tick * 10_000_000, tick, sample, sample, "ok", "");
+            let imu = crate::ImuRecord {
+                tick,
+                gyro_rad_s: sample,
+                accel_m_s2: sample,
+                status: "ok",
+                error: "",
+            };
+            live.record_imu(tick * 10_000_000, &imu);
         }
         let latched = |i: usize| live.shared.latched[i].lock().unwrap().clone().unwrap();
         let urdf = RobotDescription::decode(&latched(index::ROBOT_DESCRIPTION)).unwrap();

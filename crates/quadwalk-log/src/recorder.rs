@@ -335,26 +335,13 @@ impl Recorder {
         self.after_write()
     }
 
-    /// Records on `/imu` at `time_ns` (the time of tick `tick`) the IMU sample that tick ran
-    /// on — the gyroscope's `gyro_rad_s` (rad/s) and the accelerometer's `accel_m_s2` (specific
-    /// force, m/s²), body frame (REP-103), each `None` on a step without a sample — and the
-    /// IMU's `status`: `ok`, `lost` (with the reason in `error`, one line) or `absent`
-    /// (`error` empty unless lost). The values are written exactly.
+    /// Records `imu` on `/imu` at `time_ns` (the time of its tick).
     ///
     /// Which steps get a message is the caller's: every sample, and a step without one when
     /// the status (or its error) changed (see `proto/quadwalk/imu.proto`).
-    pub fn record_imu(
-        &mut self,
-        time_ns: u64,
-        tick: u64,
-        gyro_rad_s: Option<[f32; 3]>,
-        accel_m_s2: Option<[f32; 3]>,
-        status: &str,
-        error: &str,
-    ) -> Result<(), LogError> {
+    pub fn record_imu(&mut self, time_ns: u64, imu: &crate::ImuRecord<'_>) -> Result<(), LogError> {
         self.before_write(time_ns)?;
-        self.messages
-            .update_imu(tick, gyro_rad_s, accel_m_s2, status, error);
+        self.messages.update_imu(imu);
         let channel = &mut self.channels[IMU];
         self.chunk_bytes += append(&mut self.batch, channel, time_ns, &self.messages.imu);
         self.after_write()

@@ -470,13 +470,7 @@ pub fn run<F>(body: &mut Body, rate_hz: u32, on_tick: F) -> Result<Summary, Scen
 where
     F: FnMut(u64, &TickOutput),
 {
-    run_with(
-        body,
-        rate_hz,
-        false,
-        |b, dt, c, m| b.tick_measured(dt, c, m),
-        on_tick,
-    )
+    run_with(body, rate_hz, false, Body::tick_measured, on_tick)
 }
 
 /// Runs the scenario as [`run`] does, with the scripted attitude of [`imu_measurement`] handed
@@ -485,13 +479,7 @@ pub fn run_imu<F>(body: &mut Body, rate_hz: u32, on_tick: F) -> Result<Summary, 
 where
     F: FnMut(u64, &TickOutput),
 {
-    run_with(
-        body,
-        rate_hz,
-        true,
-        |b, dt, c, m| b.tick_measured(dt, c, m),
-        on_tick,
-    )
+    run_with(body, rate_hz, true, Body::tick_measured, on_tick)
 }
 
 /// Runs the scenario on `body` at `rate_hz`, ticking through `tick(body, dt, command,

@@ -11,21 +11,26 @@ use quadwalk_physics::PhysicsParams;
 use quadwalk_virtual::{Options, PhysicsOptions, Transport, VirtualRobot};
 use std::time::Duration;
 
-#[test]
-fn the_robot_application_stands_and_walks_the_simulated_robot() {
+/// The default robot's application on the physics of `params`, with or without the IMU.
+fn on_physics(params: PhysicsParams, imu: bool) -> VirtualRobot {
     let files = quadwalk_model::Robot::default_robot();
-    let robot = VirtualRobot::spawn(Options {
+    VirtualRobot::spawn(Options {
         robot: files.config,
         settings: SETTINGS,
         transport: Transport::Pty { link: None },
         physics: Some(PhysicsOptions {
-            robot: files.clone(),
-            params: PhysicsParams::default(),
-            imu: true,
+            robot: files,
+            params,
+            imu,
         }),
         ..Options::default()
     })
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn the_robot_application_stands_and_walks_the_simulated_robot() {
+    let robot = on_physics(PhysicsParams::default(), true);
     let mut host = Client::connect(robot.endpoint());
     host.wait_ready();
     // Ready: the robot stands on its four feet at about the core's height.
@@ -59,22 +64,10 @@ fn the_robot_application_stands_and_walks_the_simulated_robot() {
 /// the body; without one it stands as the slope tilts it, and says it has no IMU.
 #[test]
 fn on_a_slope_the_robot_application_levels_the_body_from_the_imu() {
-    let files = quadwalk_model::Robot::default_robot();
     let params = PhysicsParams::on_slope(10f32.to_radians(), 0.0);
     let mut tilts = Vec::new();
     for imu in [true, false] {
-        let robot = VirtualRobot::spawn(Options {
-            robot: files.config,
-            settings: SETTINGS,
-            transport: Transport::Pty { link: None },
-            physics: Some(PhysicsOptions {
-                robot: files.clone(),
-                params,
-                imu,
-            }),
-            ..Options::default()
-        })
-        .unwrap();
+        let robot = on_physics(params, imu);
         let mut host = Client::connect(robot.endpoint());
         host.wait_ready();
         host.collect_for(Duration::from_millis(2000));

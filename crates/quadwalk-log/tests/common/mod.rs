@@ -79,6 +79,15 @@ pub fn command_at(t: f32) -> Command {
 
 /// `seconds` of the scripted run at 100 Hz; a command is "received" whenever it changes.
 pub fn run(seconds: f32) -> Vec<Step> {
+    scripted(seconds, |_, body, command| (body.tick(0.01, command), None))
+}
+
+/// `seconds` of the script at 100 Hz, each tick's output and `/imu` message from
+/// `tick(t, body, command)`; a command is "received" whenever it changes.
+fn scripted(
+    seconds: f32,
+    mut tick: impl FnMut(f32, &mut Body, &Command) -> (TickOutput, Option<ImuStep>),
+) -> Vec<Step> {
     let mut body = Body::new(RobotConfig::SEED).unwrap();
     let ticks = (seconds * 100.0).round() as u64;
     let mut last: Option<Command> = None;
@@ -88,12 +97,12 @@ pub fn run(seconds: f32) -> Vec<Step> {
             let command = command_at(t);
             let received = (last != Some(command)).then_some(command);
             last = Some(command);
-            let out = body.tick(0.01, &command);
+            let (out, imu) = tick(t, &mut body, &command);
             Step {
                 time_ns: i * PERIOD_NS,
                 command: received,
                 out,
-                imu: None,
+                imu,
             }
         })
         .collect()
@@ -108,57 +117,43 @@ pub const IMU_ERROR: &str = "IMU bus: timeout";
 /// message), then a sample every tick but three missed ones at 2.0 s (no message) and, from
 /// 2.03 s to 2.5 s, lost (one message; the body open loop).
 pub fn run_balanced(seconds: f32) -> Vec<Step> {
-    let mut body = Body::new(RobotConfig::SEED).unwrap();
-    let ticks = (seconds * 100.0).round() as u64;
-    let mut last: Option<Command> = None;
     let mut last_status: Option<(&str, &str)> = None;
-    (1..=ticks)
-        .map(|i| {
-            let t = (i - 1) as f32 * 0.01;
-            let command = command_at(t);
-            let received = (last != Some(command)).then_some(command);
-            last = Some(command);
-            let (status, error, sampled) = match t {
-                t if t < 0.295 => ("absent", "", false),
-                t if (1.995..2.025).contains(&t) => ("ok", "", false),
-                t if (2.025..2.495).contains(&t) => ("lost", IMU_ERROR, false),
-                _ => ("ok", "", true),
-            };
-            let rate = 0.2 * (6.0 * t).cos();
-            let measurement = Measurement {
-                roll_rad: 0.1 + 0.01 * (6.0 * t).sin(),
-                pitch_rad: -0.05,
-                roll_rate_rps: 0.06 * (6.0 * t).cos(),
-                pitch_rate_rps: 0.0,
-            };
-            let measured = (status == "ok").then_some(&measurement);
-            let out = body.tick_measured(0.01, &command, measured);
-            let imu = if sampled {
-                Some(ImuStep {
-                    gyro_rad_s: Some([rate, 0.0, 0.01]),
-                    accel_m_s2: Some([-0.49, 0.98, 9.75]),
-                    status,
-                    error,
-                })
-            } else if last_status != Some((status, error)) {
-                Some(ImuStep {
-                    gyro_rad_s: None,
-                    accel_m_s2: None,
-                    status,
-                    error,
-                })
-            } else {
-                None
-            };
-            last_status = Some((status, error));
-            Step {
-                time_ns: i * PERIOD_NS,
-                command: received,
-                out,
-                imu,
-            }
-        })
-        .collect()
+    scripted(seconds, |t, body, command| {
+        let (status, error, sampled) = match t {
+            t if t < 0.295 => ("absent", "", false),
+            t if (1.995..2.025).contains(&t) => ("ok", "", false),
+            t if (2.025..2.495).contains(&t) => ("lost", IMU_ERROR, false),
+            _ => ("ok", "", true),
+        };
+        let rate = 0.2 * (6.0 * t).cos();
+        let measurement = Measurement {
+            roll_rad: 0.1 + 0.01 * (6.0 * t).sin(),
+            pitch_rad: -0.05,
+            roll_rate_rps: 0.06 * (6.0 * t).cos(),
+            pitch_rate_rps: 0.0,
+        };
+        let measured = (status == "ok").then_some(&measurement);
+        let out = body.tick_measured(0.01, command, measured);
+        let imu = if sampled {
+            Some(ImuStep {
+                gyro_rad_s: Some([rate, 0.0, 0.01]),
+                accel_m_s2: Some([-0.49, 0.98, 9.75]),
+                status,
+                error,
+            })
+        } else if last_status != Some((status, error)) {
+            Some(ImuStep {
+                gyro_rad_s: None,
+                accel_m_s2: None,
+                status,
+                error,
+            })
+        } else {
+            None
+        };
+        last_status = Some((status, error));
+        (out, imu)
+    })
 }
 
 /// The real robot's URDF, `crates/quadwalk-model/robot/quadwalk.urdf`.
@@ -184,15 +179,14 @@ pub fn record_robot(path: &Path, robot: &RobotInfo, steps: &[Step], options: Rec
         }
         rec.record_tick(step.time_ns, &step.out).unwrap();
         if let Some(imu) = &step.imu {
-            rec.record_imu(
-                step.time_ns,
-                step.out.tick,
-                imu.gyro_rad_s,
-                imu.accel_m_s2,
-                imu.status,
-                imu.error,
-            )
-            .unwrap();
+            let record = quadwalk_log::ImuRecord {
+                tick: step.out.tick,
+                gyro_rad_s: imu.gyro_rad_s,
+                accel_m_s2: imu.accel_m_s2,
+                status: imu.status,
+                error: imu.error,
+            };
+            rec.record_imu(step.time_ns, &record).unwrap();
         }
         if step.out.tick == EVENT_TICK {
             rec.record_event(step.time_ns, EventLevel::Warning, "test", EVENT)
