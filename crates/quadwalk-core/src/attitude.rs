@@ -101,6 +101,12 @@ impl Attitude {
         }
     }
 
+    /// Back to [`Attitude::new`] with the same gains: level, not aligned (an IMU found again
+    /// starts afresh).
+    pub fn restart(&mut self) {
+        *self = Attitude::new(self.gains);
+    }
+
     /// One IMU sample at the control rate, as the robot takes it: not finite, it is refused
     /// (`None`, the estimate as it was). The filter first aligns ([`Attitude::align`]) on the
     /// mean of [`ALIGN_SAMPLES`] readings in a row of a robot standing still ([`STILL_RAD_S`],

@@ -47,19 +47,6 @@ impl Measurement {
             && self.pitch_rate_rps.is_finite()
     }
 
-    /// The angle between the body's z axis and up, radians: `acos(cos roll · cos pitch)`.
-    pub fn tilt_rad(&self) -> f32 {
-        tilt(self.roll_rad, self.pitch_rad)
-    }
-
-    /// The tilt `lookahead_s` from now if the rates hold, radians.
-    pub fn tilt_ahead_rad(&self, lookahead_s: f32) -> f32 {
-        tilt(
-            self.roll_rad + self.roll_rate_rps * lookahead_s,
-            self.pitch_rad + self.pitch_rate_rps * lookahead_s,
-        )
-    }
-
     /// Gravity's direction ("down", unit) on the body's axes.
     pub fn down_in_body(&self) -> Vector3<f32> {
         Measured::new(*self).down_in_body()
@@ -129,11 +116,6 @@ impl Measured {
             -self.cos_pitch * self.cos_roll,
         )
     }
-}
-
-fn tilt(roll: f32, pitch: f32) -> f32 {
-    let c = libm::cosf(roll) * libm::cosf(pitch);
-    libm::acosf(crate::fpu::clamp(c, -1.0, 1.0))
 }
 
 /// The balance's gains and limits (the robot file's `[balance]` table).
@@ -297,7 +279,7 @@ mod tests {
     #[test]
     fn tilt_and_down_agree_with_the_angles() {
         let m = level(0.3, 0.0);
-        assert!((m.tilt_rad() - 0.3).abs() < 1e-6);
+        assert!((Measured::new(m).cos_tilt() - libm::cosf(0.3)).abs() < 1e-6);
         let d = m.down_in_body();
         // Rolled left side up: down leans toward the body's −y... and the body's z.
         assert!((d.norm() - 1.0).abs() < 1e-6);
@@ -309,7 +291,10 @@ mod tests {
             roll_rate_rps: 1.0,
             ..level(0.1, 0.0)
         };
-        assert!((ahead.tilt_ahead_rad(0.1) - 0.2).abs() < 1e-6);
+        let cos_ahead = Measured::new(ahead).cos_tilt_ahead(0.1, 0.0);
+        assert!((cos_ahead - libm::cosf(0.2)).abs() < 1e-6);
+        // Within `within_rad` ahead, no cosine is computed: upright.
+        assert_eq!(Measured::new(ahead).cos_tilt_ahead(0.1, 0.25), 1.0);
     }
 
     #[test]

@@ -2,7 +2,7 @@
 
 use crate::error::{ErrorKind, ModelError};
 use crate::lines::{line_of_offset, line_of_toml_key, one_line};
-use crate::servo_model::{KG_CM_NM, ServoModel, ServoModels};
+use crate::servo_model::{KG_CM_NM, ServoModel, ServoModels, speed_from_s_per_60deg};
 use quadwalk_core::{
     BalanceParams, CalibrationError, ConfigError, ConfigField, Direction, GaitParams, Joint, LegId,
     Pca9685, PostureLimits, RobotConfig, ServoCalibration, ServoKind, StandingPose,
@@ -69,7 +69,7 @@ impl ServoModelTable {
             m.stall_torque_nm = v * KG_CM_NM;
         }
         if let Some(v) = self.no_load_s_per_60deg {
-            m.no_load_speed_rad_s = std::f32::consts::FRAC_PI_3 / v;
+            m.no_load_speed_rad_s = speed_from_s_per_60deg(v);
         }
         set(&mut m.deadband_us, self.deadband_us);
         if let Some(v) = self.full_duty_error_deg {

@@ -20,7 +20,6 @@ pub const IMU_LOST_AFTER: u8 = 3;
 /// attitude filter, the status.
 #[derive(Clone, Debug)]
 struct Sensing {
-    gains: quadwalk_core::AttitudeGains,
     filter: Attitude,
     status: ImuStatus,
     /// The reading [`Robot::measure`] handed in for the next step.
@@ -36,7 +35,6 @@ struct Sensing {
 impl Sensing {
     fn new(config: &RobotConfig) -> Sensing {
         Sensing {
-            gains: config.balance.attitude,
             filter: Attitude::new(config.balance.attitude),
             status: ImuStatus::Absent,
             pending: None,
@@ -96,7 +94,7 @@ impl Sensing {
         self.estimate = None;
         self.misses = 0;
         // Found again, it starts afresh from the accelerometer.
-        self.filter = Attitude::new(self.gains);
+        self.filter.restart();
         Some(Event::ImuLost(error))
     }
 }
