@@ -176,6 +176,26 @@ impl Cmd {
         self.spawn_error(error)
     }
 
+    /// Echoes the command and runs it with its stdout captured and its stderr streaming through
+    /// (a build's progress and errors): its stdout as text, failing unless it exits 0.
+    pub fn stdout(&self) -> Result<String, Error> {
+        eprintln!("$ {}", self.display());
+        let out = self
+            .command()
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .output()
+            .map_err(|e| self.spawn_error(e))?;
+        if out.status.success() {
+            Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+        } else {
+            Err(Error::Failed {
+                cmd: self.display(),
+                status: out.status,
+            })
+        }
+    }
+
     /// [`Cmd::probe`], then its stdout as text, failing unless it exits 0.
     pub fn probe_stdout(&self) -> Result<String, Error> {
         let out = self.probe()?;
@@ -246,6 +266,12 @@ mod tests {
             "{failed:?}"
         );
         assert!(Cmd::new("sh").args(["-c", "exit 0"]).run().is_ok());
+        let out = Cmd::new("sh")
+            .args(["-c", "echo out; echo err >&2"])
+            .stdout();
+        assert!(matches!(&out, Ok(o) if o == "out\n"), "{out:?}");
+        let failed = Cmd::new("sh").args(["-c", "echo out; exit 2"]).stdout();
+        assert!(matches!(&failed, Err(Error::Failed { .. })), "{failed:?}");
         let out = Cmd::new("sh").args(["-c", "echo hi; exit 1"]).probe();
         assert!(matches!(&out, Ok(o) if o.stdout == b"hi\n" && !o.status.success()));
         assert!(

@@ -229,17 +229,9 @@ fn msrv(ctx: &Ctx) -> Result<(), Error> {
 /// ROS's own parser accepts the robot description (quadwalk-model's CLI test, opted in).
 fn urdf(ctx: &Ctx) -> Result<(), Error> {
     setup::ensure_apt(&["liburdfdom-tools"])?;
-    ctx.cargo()
-        .args([
-            "test",
-            "-p",
-            "quadwalk-model",
-            "--test",
-            "cli",
-            "--",
-            "--ignored",
-        ])
-        .run()
+    ctx.ignored_tests("crates/quadwalk-model", &["cli"])?
+        .into_iter()
+        .try_for_each(|test| test.run())
 }
 
 /// The log read back by independent readers (quadwalk-log's ignored Python-backed tests): the
@@ -260,20 +252,9 @@ fn log_readback(ctx: &Ctx) -> Result<(), Error> {
             "rerun-sdk==0.46.1",
         ],
     )?;
-    ctx.cargo()
-        .env("QUADWALK_PYTHON", venv.python())
-        .args([
-            "test",
-            "-p",
-            "quadwalk-log",
-            "--test",
-            "python",
-            "--test",
-            "rerun",
-            "--",
-            "--ignored",
-        ])
-        .run()
+    ctx.ignored_tests("crates/quadwalk-log", &["python", "rerun"])?
+        .into_iter()
+        .try_for_each(|test| test.env("QUADWALK_PYTHON", venv.python()).run())
 }
 
 /// The viewer's GPU tests (ignored in plain `cargo test`) on Mesa's software Vulkan driver.
@@ -298,20 +279,14 @@ fn viewer_tests(ctx: &Ctx, test: &str) -> Result<(), Error> {
             })
             .map_err(|e| Error::Msg(format!("cannot create {}: {e}", runtime_dir.display())))?;
     }
-    ctx.cargo()
+    ctx.ignored_tests("viewer", &[test])?
+        .into_iter()
         // Mesa warns on every start without a runtime directory.
-        .env("XDG_RUNTIME_DIR", &runtime_dir)
-        .args([
-            "test",
-            "-p",
-            "quadwalk-viewer",
-            "--test",
-            test,
-            "--",
-            "--ignored",
-            "--test-threads=1",
-        ])
-        .run()
+        .try_for_each(|test| {
+            test.env("XDG_RUNTIME_DIR", &runtime_dir)
+                .arg("--test-threads=1")
+                .run()
+        })
 }
 
 /// The Teensy firmware is its own cargo project (`firmware/`); it builds into `firmware/` under
@@ -461,10 +436,60 @@ impl Ctx {
         }
     }
 
+    /// The opted-in (`#[ignore]`d) tests of the integration tests `tests` (file stems under
+    /// `<package>/tests/`), as commands that run the binaries `cargo test --workspace` built —
+    /// the test stage's own, not a rebuild: `cargo test -p` would unify the dependencies'
+    /// features for that package alone and build most of the dependency tree a second time
+    /// (five minutes on two cores, cold). They run, as under `cargo test`, in the package's
+    /// folder.
+    pub fn ignored_tests(&self, package: &str, tests: &[&str]) -> Result<Vec<Cmd>, Error> {
+        let build = self.cargo().args([
+            "test",
+            "--workspace",
+            "--no-run",
+            "--message-format=json-render-diagnostics",
+        ]);
+        let messages = build.stdout()?;
+        let package_dir = self.root.join(package);
+        tests
+            .iter()
+            .map(|test| {
+                let source = package_dir.join("tests").join(format!("{test}.rs"));
+                let executable = test_executable(&messages, &source).ok_or_else(|| {
+                    Error::Msg(format!(
+                        "`{}` built no test binary from {}",
+                        build.display(),
+                        source.display()
+                    ))
+                })?;
+                Ok(Cmd::new(executable)
+                    .label(&format!("{package}/tests/{test}"))
+                    .dir(&package_dir)
+                    .arg("--ignored"))
+            })
+            .collect()
+    }
+
     /// The venv that Python-based stages share (see [`setup::ensure_python_venv`]).
     pub fn venv_dir(&self) -> PathBuf {
         self.target_dir.join(VENV_DIR_NAME)
     }
+}
+
+/// In cargo's JSON messages (one object a line), the executable of the test target built from
+/// `source`. The messages are cargo's own (paths JSON-escaped only where they hold `"` or `\\`,
+/// which the workspace's do not), so plain string search finds the fields.
+fn test_executable(messages: &str, source: &Path) -> Option<PathBuf> {
+    let src_path = format!("\"src_path\":\"{}\"", source.display());
+    messages
+        .lines()
+        .filter(|line| line.contains("\"reason\":\"compiler-artifact\""))
+        .filter(|line| line.contains(&src_path))
+        .find_map(|line| {
+            let (_, rest) = line.split_once("\"executable\":\"")?;
+            let (path, _) = rest.split_once('"')?;
+            Some(PathBuf::from(path))
+        })
 }
 
 /// `crates/xtask` → the workspace root two levels up, checked to hold a `Cargo.toml`.
@@ -571,6 +596,26 @@ pub fn format_duration(d: Duration) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn finds_a_test_binary_in_cargos_messages() {
+        // Abridged from `cargo test --workspace --no-run --message-format=json-render-diagnostics`.
+        let messages = [
+            r#"{"reason":"compiler-artifact","package_id":"path+file:///w/viewer#quadwalk-viewer@0.1.0","target":{"kind":["lib"],"name":"quadwalk_viewer","src_path":"/w/viewer/src/lib.rs","test":true},"profile":{"test":true},"executable":"/t/debug/deps/quadwalk_viewer-1","fresh":true}"#,
+            r#"{"reason":"compiler-artifact","package_id":"path+file:///w/viewer#quadwalk-viewer@0.1.0","target":{"kind":["test"],"name":"gpu","src_path":"/w/viewer/tests/gpu.rs","test":true},"profile":{"test":false},"executable":null,"fresh":true}"#,
+            r#"{"reason":"compiler-artifact","package_id":"path+file:///w/viewer#quadwalk-viewer@0.1.0","target":{"kind":["test"],"name":"gpu","src_path":"/w/viewer/tests/gpu.rs","test":true},"profile":{"test":true},"filenames":["/t/debug/deps/gpu-8c51"],"executable":"/t/debug/deps/gpu-8c51","fresh":true}"#,
+            r#"{"reason":"build-finished","success":true}"#,
+        ]
+        .join("\n");
+        assert_eq!(
+            test_executable(&messages, Path::new("/w/viewer/tests/gpu.rs")),
+            Some(PathBuf::from("/t/debug/deps/gpu-8c51"))
+        );
+        assert_eq!(
+            test_executable(&messages, Path::new("/w/viewer/tests/x11.rs")),
+            None
+        );
+    }
     use std::sync::atomic::{AtomicUsize, Ordering};
 
     fn test_ctx() -> Ctx {
