@@ -110,6 +110,8 @@ locate_divergence() { # VARIANT
 summary "$work/host.txt" >"$work/host.summary"
 host_hash="$(sed -n 's/^stream_hash=//p' "$work/host.summary")"
 [ -n "$host_hash" ] || die "host_hash printed no stream_hash"
+host_imu_hash="$(sed -n 's/^imu_stream_hash=//p' "$work/host.summary")"
+[ -n "$host_imu_hash" ] || die "host_hash printed no imu_stream_hash"
 
 status=0
 for variant in $cpus; do
@@ -125,6 +127,7 @@ for variant in $cpus; do
     rate="$(sed -n 's/^rate_hz=//p' "$work/$variant.summary")"
     if cmp -s "$work/host.summary" "$work/$variant.summary"; then
         echo "PASS  host stream_hash=$host_hash  M7($variant) stream_hash=$m7_hash  ticks=$ticks"
+        echo "      IMU run: host imu_stream_hash=$host_imu_hash  M7($variant) imu_stream_hash=$(sed -n 's/^imu_stream_hash=//p' "$work/$variant.summary")"
     else
         echo "FAIL  host stream_hash=$host_hash  M7($variant) stream_hash=${m7_hash:-none}"
         diff "$work/host.summary" "$work/$variant.summary" | sed 's/^/    /' || true

@@ -2,8 +2,9 @@
 //! bad flags and robot directories, 1 for a failure while running.
 
 use crate::faults::{FaultPlan, FaultWindow};
-use crate::{Error, Options, Transport, VirtualRobot};
+use crate::{Error, Options, Status, Transport, VirtualRobot};
 use clap::Parser;
+use quadwalk_link::ImuStatus;
 use quadwalk_robot::Settings;
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -172,8 +173,9 @@ pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), Failure> {
         std::thread::sleep(Duration::from_millis(20));
         if std::time::Instant::now() >= next_report {
             next_report += REPORT_EVERY;
-            if let Some(p) = robot.status().physics {
-                println!("physics: {}", measured(&p.state));
+            let status = robot.status();
+            if let Some(p) = &status.physics {
+                println!("physics: {}; {}", measured(&p.state), robot_view(&status));
             }
         }
     }
@@ -203,6 +205,27 @@ fn measured(s: &quadwalk_physics::MeasuredState) -> String {
         s.tilt_rad().to_degrees(),
         if s.outputs_enabled { "on" } else { "off" }
     )
+}
+
+/// What the robot application makes of it: the body's state, the IMU, its estimate and the
+/// levelling (`Walking, IMU ok: attitude roll +0.1° pitch -0.3°, levelling roll +0.0° pitch
+/// +10.2°`).
+fn robot_view(status: &Status) -> String {
+    let tick = &status.tick;
+    let mut view = format!("robot {:?}, IMU {}", tick.state, status.imu.name());
+    if let ImuStatus::Lost(e) = status.imu {
+        view.push_str(&format!(" ({e})"));
+    }
+    if let Some(m) = &tick.measurement {
+        view.push_str(&format!(
+            ": attitude roll {:+.1}° pitch {:+.1}°, levelling roll {:+.1}° pitch {:+.1}°",
+            m.roll_rad.to_degrees(),
+            m.pitch_rad.to_degrees(),
+            tick.levelling_rad.x.to_degrees(),
+            tick.levelling_rad.y.to_degrees()
+        ));
+    }
+    view
 }
 
 /// The program: parse, run until Ctrl-C or SIGTERM (or SIGHUP), and the exit code.

@@ -52,7 +52,7 @@ pub use sim::{Checks, Sim};
 
 use port::{Port, PtyPort, TcpPort};
 use quadwalk_core::{RobotConfig, TickOutput};
-use quadwalk_link::{BusCounters, Phase, ResetReason};
+use quadwalk_link::{BusCounters, ImuStatus, Phase, ResetReason};
 use quadwalk_robot::{Instant, Robot, RobotError, Settings};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -194,6 +194,8 @@ pub struct Status {
     pub bus_counters: BusCounters,
     /// Why the (simulated) processor last started.
     pub reset: ResetReason,
+    /// The IMU's status (on the physics with its IMU: `Ok` once readings arrive).
+    pub imu: ImuStatus,
     /// On the physics: what it measured and the verdict.
     pub physics: Option<PhysicsStatus>,
 }
@@ -211,6 +213,7 @@ impl Status {
             overruns: robot.overruns(),
             bus_counters: *robot.bus_counters(),
             reset: robot.reset_reason(),
+            imu: robot.imu_status(),
             physics: rig.map(|r| PhysicsStatus {
                 state: *r.state(),
                 verdict: r.verdict(),

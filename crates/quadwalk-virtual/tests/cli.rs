@@ -1,5 +1,6 @@
 //! The `quadwalk-virtual` program: one line and exit code 2 for bad flags; the port line on
-//! start; a clean exit on Ctrl-C (SIGINT) and on SIGTERM, its symlink removed.
+//! start; a clean exit on Ctrl-C (SIGINT) and on SIGTERM, its symlink removed; on the physics,
+//! the report every 5 s and the verdict.
 // The fixtures are test code too: a failing unwrap is a failing test.
 #![allow(clippy::unwrap_used)]
 
@@ -93,4 +94,42 @@ fn serve_then_stop_with(signal: Signal) {
         std::fs::symlink_metadata(&link).is_err(),
         "the symlink is removed after {signal}"
     );
+}
+
+/// `--physics --slope 10`: the line every 5 s shows the robot application's view beside the
+/// physics' (state, IMU status, attitude estimate, levelling), and Ctrl-C prints the verdict.
+#[test]
+fn on_the_physics_it_reports_the_robots_view_every_5_s_and_the_verdict_on_ctrl_c() {
+    let mut child = Command::new(BIN)
+        .args(["--physics", "--slope", "10"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    let mut lines = Vec::new();
+    let report = loop {
+        let mut line = String::new();
+        assert!(stdout.read_line(&mut line).unwrap() > 0, "ended: {lines:?}");
+        if line.starts_with("physics: t ") {
+            break line;
+        }
+        lines.push(line);
+    };
+    kill(Pid::from_raw(child.id() as i32), Signal::SIGINT).unwrap();
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stdout, &mut rest).unwrap();
+    assert_eq!(child.wait().unwrap().code(), Some(0));
+    assert!(
+        report.contains("robot Standing, IMU ok: attitude roll"),
+        "{report}"
+    );
+    // Levelled on the slope: the levelling pitches the body down by about the slope.
+    let pitch: f32 = report
+        .rsplit_once("pitch ")
+        .and_then(|(_, p)| p.trim().strip_suffix('°'))
+        .and_then(|p| p.parse().ok())
+        .unwrap_or_else(|| panic!("no levelling pitch in {report}"));
+    assert!((8.0..12.0).contains(&pitch), "{report}");
+    assert!(rest.starts_with("physics: upright for "), "{rest}");
 }

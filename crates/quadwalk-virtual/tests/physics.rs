@@ -72,7 +72,9 @@ fn on_a_slope_the_robot_application_levels_the_body_from_the_imu() {
         host.wait_ready();
         host.collect_for(Duration::from_millis(2000));
         let last = *host.telemetry().last().unwrap();
-        let physics = robot.stop().unwrap().physics.unwrap();
+        let status = robot.stop().unwrap();
+        assert_eq!(status.imu, last.imu_status);
+        let physics = status.physics.unwrap();
         tilts.push(physics.state.tilt_rad().to_degrees());
         if imu {
             assert_eq!(last.imu_status, quadwalk_link::ImuStatus::Ok);
