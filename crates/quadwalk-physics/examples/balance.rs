@@ -45,7 +45,7 @@ fn slopes(robot: &Robot) -> Result<(), String> {
             let (v, tilt) =
                 t.run_measuring_tilt(&walking(Gait::Walk, [forward, 0.0, 0.0], 0.2), 10.0, 3.0);
             println!(
-                "{name:10} feedback {:3}  attitude {:5.2}° (roll {:5.2}° pitch {:5.2}°)  tilt mean {:5.2}°  p95 {:5.2}°  max {:5.2}°  fell {:?}  moved {:.2} m",
+                "{name:10} feedback {:3}  attitude {:5.2}° (roll {:5.2}° pitch {:5.2}°)  tilt mean {:5.2}°  p95 {:5.2}°  max {:5.2}°  fell {:?}  moved ({:+.2}, {:+.2}) m",
                 if feedback { "on" } else { "off" },
                 tilt.mean_attitude_tilt_rad.to_degrees(),
                 tilt.mean_attitude_rad[0].to_degrees(),
@@ -54,7 +54,8 @@ fn slopes(robot: &Robot) -> Result<(), String> {
                 tilt.p95_rad.to_degrees(),
                 tilt.max_rad.to_degrees(),
                 v.fell.map(|(t, r)| format!("{t:.2} s {r:?}")),
-                (v.displacement_m[0].powi(2) + v.displacement_m[1].powi(2)).sqrt(),
+                v.displacement_m[0],
+                v.displacement_m[1],
             );
         }
     }
