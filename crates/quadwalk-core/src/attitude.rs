@@ -65,6 +65,12 @@ pub struct Attitude {
     /// [`Attitude::fuse`]'s accelerometer readings so far toward its alignment, and how many.
     align_sum: [f32; 3],
     align_n: u8,
+    /// The fallback of a robot that never stands still ([`ALIGN_MOVING_S`]): the body's
+    /// rotation since the first reading (the gyroscope integrated, `[w, x, y, z]`), every
+    /// reading so far turned into the first one's axes and summed, and the time they cover, s.
+    moving_q: [f32; 4],
+    moving_sum: [f32; 3],
+    moving_s: f32,
 }
 
 /// Consecutive readings of a robot standing still that [`Attitude::fuse`] averages before it
@@ -76,11 +82,62 @@ pub const ALIGN_SAMPLES: u8 = 10;
 /// the physics, period means of 2 to 28 m/s², and those near 1 g off by up to 10°.
 pub const STILL_RAD_S: f32 = 0.1;
 
+/// A robot that has not stood still for [`ALIGN_SAMPLES`] readings in a row by this long after
+/// the first reading, s, is aligned on the mean of every reading so far, each turned by the
+/// gyroscope's integrated rotation into the axes the body had at the first: over whole strides
+/// a walking body's acceleration averages out and the mean is gravity in those axes; the
+/// rotation since then gives the attitude now (the gait's rocking included: aligned on the
+/// plain mean, the estimate was off by the rocking, 5°, and the fall detection took it for a
+/// fall).
+pub const ALIGN_MOVING_S: f32 = 2.0;
+
 fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [
         a[1] * b[2] - a[2] * b[1],
         a[2] * b[0] - a[0] * b[2],
         a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// `q` turned further by the body rates `rate` (rad/s, body axes) over `dt_s`, normalised; `q`
+/// itself when that is not finite.
+fn integrate(q: [f32; 4], rate: [f32; 3], dt_s: f32) -> [f32; 4] {
+    let [gx, gy, gz] = rate.map(|r| 0.5 * r * dt_s);
+    let [w, x, y, z] = q;
+    normalized([
+        w - x * gx - y * gy - z * gz,
+        x + w * gx + y * gz - z * gy,
+        y + w * gy - x * gz + z * gx,
+        z + w * gz + x * gy - y * gx,
+    ])
+    .unwrap_or(q)
+}
+
+/// The quaternion product `a b` (`[w, x, y, z]`): `b`'s rotation, then `a`'s.
+fn multiply([aw, ax, ay, az]: [f32; 4], [bw, bx, by, bz]: [f32; 4]) -> [f32; 4] {
+    [
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    ]
+}
+
+/// `q` scaled to unit length; `None` when its length is zero or not finite.
+fn normalized(q: [f32; 4]) -> Option<[f32; 4]> {
+    let norm = sqrtf(q.iter().map(|c| c * c).sum());
+    (norm.is_finite() && norm > 0.0).then(|| q.map(|c| c / norm))
+}
+
+/// `v` turned by the unit quaternion `q`: `q v q*`.
+fn rotate([w, x, y, z]: [f32; 4], v: [f32; 3]) -> [f32; 3] {
+    let u = [x, y, z];
+    let t = cross(u, v).map(|c| 2.0 * c);
+    let ut = cross(u, t);
+    [
+        v[0] + w * t[0] + ut[0],
+        v[1] + w * t[1] + ut[1],
+        v[2] + w * t[2] + ut[2],
     ]
 }
 
@@ -98,6 +155,9 @@ impl Attitude {
             aligned: false,
             align_sum: [0.0; 3],
             align_n: 0,
+            moving_q: [1.0, 0.0, 0.0, 0.0],
+            moving_sum: [0.0; 3],
+            moving_s: 0.0,
         }
     }
 
@@ -110,9 +170,11 @@ impl Attitude {
     /// One IMU sample at the control rate, as the robot takes it: not finite, it is refused
     /// (`None`, the estimate as it was). The filter first aligns ([`Attitude::align`]) on the
     /// mean of [`ALIGN_SAMPLES`] readings in a row of a robot standing still ([`STILL_RAD_S`],
-    /// the gate), answering `None` meanwhile (a robot powered on stands still while it homes;
-    /// one that lost its IMU while walking runs open loop until it stands); then each sample is
-    /// one [`Attitude::update`] over `dt_s` and the estimate as the body takes it
+    /// the gate), answering `None` meanwhile (a robot powered on stands still while it homes);
+    /// a robot that does not stand still so long (one walking from its first reading, or that
+    /// lost its IMU while walking) is aligned on the mean of all its readings once they cover
+    /// [`ALIGN_MOVING_S`] (open loop until then). Then each sample is one
+    /// [`Attitude::update`] over `dt_s` and the estimate as the body takes it
     /// ([`Attitude::measurement`]).
     pub fn fuse(
         &mut self,
@@ -136,10 +198,25 @@ impl Attitude {
                 self.align_sum = [0.0; 3];
                 self.align_n = 0;
             }
-            if self.align_n < ALIGN_SAMPLES {
-                return None;
+            for (s, a) in self
+                .moving_sum
+                .iter_mut()
+                .zip(rotate(self.moving_q, accel_m_s2))
+            {
+                *s += a;
             }
-            self.align(self.align_sum);
+            if dt_s.is_finite() && dt_s > 0.0 {
+                self.moving_s += dt_s;
+                self.moving_q = integrate(self.moving_q, gyro_rad_s, dt_s);
+            }
+            if self.align_n >= ALIGN_SAMPLES {
+                self.align(self.align_sum);
+            } else if self.moving_s >= ALIGN_MOVING_S {
+                self.align(self.moving_sum);
+                if self.aligned {
+                    self.q = normalized(multiply(self.q, self.moving_q)).unwrap_or(self.q);
+                }
+            }
             return self.aligned.then(|| self.measurement(gyro_rad_s));
         }
         self.update(gyro_rad_s, accel_m_s2, dt_s);
@@ -189,17 +266,7 @@ impl Attitude {
                 *r += self.gains.kp * e + *i;
             }
         }
-        let [gx, gy, gz] = rate.map(|r| 0.5 * r * dt_s);
-        let next = [
-            w - x * gx - y * gy - z * gz,
-            x + w * gx + y * gz - z * gy,
-            y + w * gy - x * gz + z * gx,
-            z + w * gz + x * gy - y * gx,
-        ];
-        let norm = sqrtf(next.iter().map(|c| c * c).sum());
-        if norm.is_finite() && norm > 0.0 {
-            self.q = next.map(|c| c / norm);
-        }
+        self.q = integrate(self.q, rate, dt_s);
     }
 
     /// A reading the accelerometer's correction takes: finite, its magnitude within the gate
@@ -286,6 +353,38 @@ mod tests {
         );
         a.align([f32::NAN, 0.0, 1.0]);
         assert!((a.roll_pitch().0 - 0.2).abs() < 1e-5);
+    }
+
+    #[test]
+    fn a_robot_that_never_stands_still_aligns_on_its_readings_over_2_s() {
+        let mut a = Attitude::new(AttitudeGains::DEFAULT);
+        let dt = 0.01;
+        // A gait's rocking: roll 0.1 ± 0.08 rad at 2 Hz (the gyroscope reads its rate), pitch
+        // −0.15, and a bounce of ±4 m/s² at 3 Hz along the body's z; never still.
+        let w = 2.0 * core::f32::consts::TAU;
+        let roll = |t: f32| 0.1 + 0.08 * libm::cosf(w * t);
+        let mut aligned = None;
+        for i in 0..300u16 {
+            let t = f32::from(i) * dt;
+            let mut accel = gravity(roll(t), -0.15);
+            accel[2] += 4.0 * libm::sinf(1.5 * w * t);
+            let gyro = [-0.08 * w * libm::sinf(w * t), 0.0, 0.0];
+            if let Some(m) = a.fuse(gyro, accel, dt)
+                && aligned.is_none()
+            {
+                aligned = Some((t, m.roll_rad, roll(t)));
+            }
+        }
+        // Aligned once the readings covered ALIGN_MOVING_S (2 s: 200 of them), at the roll of
+        // that moment (0.18 rad), not the readings' mean (0.1); the rocking tracked after it.
+        let (t, estimated, truth) = aligned.unwrap_or((f32::NAN, 0.0, 0.0));
+        assert!((t - 1.99).abs() < 0.011, "aligned at {t} s");
+        assert!((estimated - truth).abs() < 0.01, "{estimated} {truth}");
+        let (r, p) = a.roll_pitch();
+        assert!(
+            (r - roll(2.99)).abs() < 0.01 && (p + 0.15).abs() < 0.01,
+            "{r} {p}"
+        );
     }
 
     #[test]

@@ -42,6 +42,30 @@ fn levelling_holds_the_body_level_walking_up_down_and_across_a_10_degree_slope()
     }
 }
 
+/// A robot that walks down a 10° slope from its first tick never stands still for the filter to
+/// align on: it aligns on the mean of its first 2 s of readings (`ALIGN_MOVING_S`), and from
+/// 1.5 s after that the body is held level. (The IMU is handed in from 0.5 s on, as the
+/// viewer's `--physics` does: the simulation starts the robot level, and it first tips onto the
+/// slope.)
+#[test]
+fn walking_from_the_first_tick_the_filter_aligns_and_the_body_levels() {
+    let mut t = Trial::new(
+        &Robot::default_robot(),
+        slope(-10.0, 0.0),
+        100,
+        quadwalk_physics::FallRule::default(),
+    )
+    .unwrap();
+    let forward = walking(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
+    t.run(&forward, 0.5, false);
+    t.set_feedback(true);
+    let (verdict, tilt) = t.run_measuring_tilt(&forward, 6.5, 3.5);
+    assert!(verdict.upright(), "{verdict}");
+    assert!(t.last().measurement.is_some());
+    let levelled = tilt.mean_attitude_tilt_rad.to_degrees();
+    assert!(levelled < 3.0, "levelled to {levelled:.2}°; {tilt:?}");
+}
+
 /// Standing on the slope (from 3 s on) the body is held level within half a degree on average
 /// and a degree at worst: the walk's rocking, several degrees even on flat ground, aside.
 #[test]
