@@ -3,7 +3,8 @@
 # must give the same stream hash on the host and on QEMU's mps2-an500 (Cortex-M7), bit for bit,
 # open loop and in its IMU run (the scripted attitude handed to Body::tick_measured: levelling,
 # the IMU lost, a fall and the stand-up).
-# Then prints the instructions each Body::tick executed on the M7 (per run), and measures the robot
+# Then prints the instructions each Body::tick executed on the M7 (per run) and each step of the
+# attitude filter (Attitude::fuse on the IMU run's readings), and measures the robot
 # application's control step's stack depth by stack painting (harness/m7/src/bin/stack.rs; fails
 # above half the firmware's 16 KiB stack).
 #
@@ -139,28 +140,43 @@ for variant in $cpus; do
     [ -n "$calib" ] || die "the M7 output names no calibration_runs"
     imu_ticks="$(sed -n 's/^imu_ticks=//p' "$work/$variant.summary")"
     [ -n "$imu_ticks" ] || die "the M7 output has no IMU run (imu_ticks)"
+    fuse_runs="$(sed -n 's/^# fuse_runs=//p' "$work/$variant.txt")"
+    [ -n "$fuse_runs" ] || die "the M7 output names no fuse_runs"
     lines="$(wc -l <"$counts")"
-    [ "$lines" -eq $((calib + ticks + imu_ticks)) ] ||
-        die "instruction counts: $lines regions, expected $calib calibration + $ticks + $imu_ticks ticks"
+    [ "$lines" -eq $((calib + ticks + imu_ticks + fuse_runs)) ] ||
+        die "instruction counts: $lines regions, expected $calib calibration + $ticks + $imu_ticks ticks + $fuse_runs filter steps"
     overhead="$(head -n "$calib" "$counts" | sort -u)"
     [ "$(echo "$overhead" | wc -l)" -eq 1 ] || die "calibration regions differ: $overhead"
-    awk -v o="$overhead" -v a="$calib" -v b="$ticks" 'NR > a && NR <= a + b {print NR - a - 1, $1 - o}' \
-        "$counts" >"$work/$variant.per_tick"
-    awk -v o="$overhead" -v a=$((calib + ticks)) 'NR > a {print NR - a - 1, $1 - o}' \
-        "$counts" >"$work/$variant.imu.per_tick"
-    for run in open-loop imu; do
+    slice() { # FIRST COUNT -> "index instructions" lines of regions FIRST+1 … FIRST+COUNT
+        awk -v o="$overhead" -v a="$1" -v b="$2" 'NR > a && NR <= a + b {print NR - a - 1, $1 - o}' "$counts"
+    }
+    slice "$calib" "$ticks" >"$work/$variant.per_tick"
+    slice $((calib + ticks)) "$imu_ticks" >"$work/$variant.imu.per_tick"
+    slice $((calib + ticks + imu_ticks)) "$fuse_runs" >"$work/$variant.fuse.per_step"
+    for run in open-loop imu fuse; do
         per_tick="$work/$variant.per_tick"
+        what="Body::tick, $run run"
+        unit=tick
         [ "$run" = imu ] && per_tick="$work/$variant.imu.per_tick"
-        sort -n -k2,2 "$per_tick" | awk -v cpu="$variant" -v o="$overhead" -v rate="$rate" -v run="$run" '
+        if [ "$run" = fuse ]; then
+            per_tick="$work/$variant.fuse.per_step"
+            what="Attitude::fuse, on the IMU run's readings"
+            unit=step
+        fi
+        sort -n -k2,2 "$per_tick" | awk -v cpu="$variant" -v o="$overhead" -v rate="$rate" -v what="$what" -v unit="$unit" '
             { v[NR] = $2; t[NR] = $1; sum += $2 }
             END {
                 n = NR; med = (n % 2) ? v[(n + 1) / 2] : (v[n / 2] + v[n / 2 + 1]) / 2
-                printf "      instructions per Body::tick, %s run (%s, %d ticks, marker overhead %d subtracted):\n", run, cpu, n, o
-                printf "      median %d  mean %.0f  max %d (tick %d, t=%.2f s)  min %d (tick %d)\n",
-                    med, sum / n, v[n], t[n], t[n] / rate, v[1], t[1]
-                printf "      at 600 MHz and 1 instruction/cycle (rough): max %.0f us of the %.0f ms tick\n", v[n] / 600, 1000 / rate
+                printf "      instructions per %s (%s, %d %ss, marker overhead %d subtracted):\n", what, cpu, n, unit, o
+                at = (unit == "tick") ? sprintf(", t=%.2f s", t[n] / rate) : ""
+                printf "      median %d  mean %.0f  max %d (%s %d%s)  min %d (%s %d)\n",
+                    med, sum / n, v[n], unit, t[n], at, v[1], unit, t[1]
+                if (unit == "tick")
+                    printf "      at 600 MHz and 1 instruction/cycle (rough): max %.0f us of the %.0f ms tick\n", v[n] / 600, 1000 / rate
             }'
     done
+    worst() { sort -n -k2,2 "$1" | tail -n 1 | cut -d' ' -f2; }
+    echo "      a tick with IMU input, worst case (the worst Body::tick of the IMU run + the worst Attitude::fuse): $(($(worst "$work/$variant.imu.per_tick") + $(worst "$work/$variant.fuse.per_step")))"
 done
 # The control task's stack: the `stack` binary of harness/m7 (built above with the firmware's
 # flags) paints the stack, runs the robot application's control step through every path and

@@ -285,7 +285,7 @@ impl Attitude {
 
     /// Roll (about x) and pitch (about y), rad, ZYX convention.
     pub fn roll_pitch(&self) -> (f32, f32) {
-        let [roll, pitch, _] = roll_pitch_yaw(self.q);
+        let [roll, pitch] = roll_pitch_of(self.q);
         (roll, pitch)
     }
 
@@ -310,12 +310,20 @@ impl Attitude {
 
 /// Roll (about x), pitch (about y) and yaw (about z) of a unit quaternion `[w, x, y, z]`, ZYX
 /// convention (yaw applied last), rad.
-pub fn roll_pitch_yaw([w, x, y, z]: [f32; 4]) -> [f32; 3] {
+pub fn roll_pitch_yaw(q: [f32; 4]) -> [f32; 3] {
+    let [roll, pitch] = roll_pitch_of(q);
+    let [w, x, y, z] = q;
+    let yaw = libm::atan2f(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z));
+    [roll, pitch, yaw]
+}
+
+/// [`roll_pitch_yaw`]'s roll and pitch without its yaw (the filter's every step needs no yaw:
+/// one arc tangent fewer on the M7).
+fn roll_pitch_of([w, x, y, z]: [f32; 4]) -> [f32; 2] {
     let roll = libm::atan2f(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y));
     let s = 2.0 * (w * y - z * x);
     let pitch = libm::asinf(crate::fpu::clamp(s, -1.0, 1.0));
-    let yaw = libm::atan2f(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z));
-    [roll, pitch, yaw]
+    [roll, pitch]
 }
 
 #[cfg(test)]

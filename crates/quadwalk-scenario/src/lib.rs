@@ -201,6 +201,22 @@ pub fn imu_measurement(k: u64, rate_hz: u32) -> Option<Measurement> {
     }
 }
 
+/// What an IMU on the body of the IMU run would read at tick `k`, `(gyroscope rad/s,
+/// accelerometer m/s²)`, body axes: the scripted rates (roll, pitch; no yaw) and gravity at the
+/// scripted roll and pitch (no motion); `None` where [`imu_measurement`] has none. The M7
+/// harness runs the attitude filter on these to count its instructions.
+pub fn imu_reading(k: u64, rate_hz: u32) -> Option<([f32; 3], [f32; 3])> {
+    imu_measurement(k, rate_hz).map(|m| {
+        let g = 9.806_65;
+        let (sr, cr) = (libm::sinf(m.roll_rad), libm::cosf(m.roll_rad));
+        let (sp, cp) = (libm::sinf(m.pitch_rad), libm::cosf(m.pitch_rad));
+        (
+            [m.roll_rate_rps, m.pitch_rate_rps, 0.0],
+            [-g * sp, g * sr * cp, g * cr * cp],
+        )
+    })
+}
+
 /// The first tick (0-based) at which a change at `t_s` applies, at `rate_hz`.
 pub fn start_tick(t_s: f32, rate_hz: u32) -> u64 {
     // Times are non-negative and small: rounding to the nearest tick is exact in f32.

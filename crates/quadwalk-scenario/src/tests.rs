@@ -145,3 +145,26 @@ fn a_rate_too_low_for_the_core_is_refused() {
     let s = run(&mut body, 20, |_, _| {}).unwrap();
     assert_eq!(s.ticks, 1200);
 }
+
+#[test]
+fn the_imu_runs_readings_are_gravity_at_its_attitude_and_its_rates() {
+    let rate = DEFAULT_RATE_HZ;
+    for k in 0..ticks(rate) {
+        match (imu_measurement(k, rate), imu_reading(k, rate)) {
+            (None, None) => {}
+            (Some(m), Some((gyro, accel))) => {
+                assert_eq!(gyro, [m.roll_rate_rps, m.pitch_rate_rps, 0.0]);
+                let g = libm::sqrtf(accel.iter().map(|a| a * a).sum());
+                assert!((g - 9.806_65).abs() < 1e-4, "tick {k}: {accel:?}");
+                // The accelerometer's roll and pitch are the measurement's.
+                let roll = libm::atan2f(accel[1], accel[2]);
+                let pitch = libm::atan2f(-accel[0], libm::hypotf(accel[1], accel[2]));
+                assert!(
+                    (roll - m.roll_rad).abs() < 1e-5 && (pitch - m.pitch_rad).abs() < 1e-5,
+                    "tick {k}: {m:?} {accel:?}"
+                );
+            }
+            (m, r) => panic!("tick {k}: {m:?} but {r:?}"),
+        }
+    }
+}

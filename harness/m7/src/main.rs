@@ -10,7 +10,9 @@
 //! [`qw_mark_end`], whose addresses `harness/run.sh` reads from the ELF and hands to the QEMU
 //! plugin in `harness/qemu-insn`; the plugin records the instructions executed from each begin
 //! to the next end. Before the scenario, [`CALIBRATION_RUNS`] empty begin/end pairs measure the
-//! markers' own cost, which run.sh subtracts.
+//! markers' own cost, which run.sh subtracts. After the scenario, the attitude filter
+//! (`Attitude::fuse`) runs on the IMU run's readings, each step measured the same way: a
+//! robot's tick with an IMU is one of each.
 //!
 //! With the `trace` feature it also prints one [`quadwalk_scenario::TraceLine`] per tick, as
 //! the host's `host_hash --trace` does, to locate the first tick where the two differ.
@@ -23,7 +25,7 @@ use cortex_m::peripheral::scb::FpuAccessMode;
 use cortex_m_rt::{ExceptionFrame, entry, exception};
 use cortex_m_semihosting::{debug, hprintln};
 use panic_semihosting as _;
-use quadwalk_core::{Body, Command, Measurement, RobotConfig, TickOutput};
+use quadwalk_core::{Attitude, Body, Command, Measurement, RobotConfig, TickOutput};
 
 /// Empty marker pairs run before the scenario, to measure the markers' own instructions.
 const CALIBRATION_RUNS: u32 = 16;
@@ -55,6 +57,34 @@ fn measured_tick(
     let out = body.tick_measured(dt, command, measurement);
     qw_mark_end();
     out
+}
+
+/// One measured attitude-filter step: exactly `Attitude::fuse` between the markers.
+#[inline(never)]
+fn measured_fuse(
+    attitude: &mut Attitude,
+    gyro_rad_s: [f32; 3],
+    accel_m_s2: [f32; 3],
+    dt: f32,
+) -> Option<Measurement> {
+    qw_mark_begin();
+    let out = attitude.fuse(gyro_rad_s, accel_m_s2, dt);
+    qw_mark_end();
+    out
+}
+
+/// The attitude filter on the IMU run's readings ([`quadwalk_scenario::imu_reading`]), each
+/// step measured: how many.
+fn run_fuse(rate: u32) -> u32 {
+    let mut attitude = Attitude::new(RobotConfig::SEED.balance.attitude);
+    let mut runs = 0;
+    for k in 0..quadwalk_scenario::ticks(rate) {
+        if let Some((gyro, accel)) = quadwalk_scenario::imu_reading(k, rate) {
+            core::hint::black_box(measured_fuse(&mut attitude, gyro, accel, 1.0 / rate as f32));
+            runs += 1;
+        }
+    }
+    runs
 }
 
 /// One empty measured region.
@@ -95,6 +125,7 @@ fn main() -> ! {
                 Ok((summary, imu)) => {
                     hprintln!("{}", summary);
                     hprintln!("{}", imu);
+                    hprintln!("# fuse_runs={}", run_fuse(rate));
                     debug::EXIT_SUCCESS
                 }
                 Err(e) => {
