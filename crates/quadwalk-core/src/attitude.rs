@@ -198,16 +198,20 @@ impl Attitude {
                 self.align_sum = [0.0; 3];
                 self.align_n = 0;
             }
+            if dt_s.is_finite() && dt_s > 0.0 {
+                // The first reading's axes are the frame; each later one turns it on by its
+                // rates, as `update` does.
+                if self.moving_s > 0.0 {
+                    self.moving_q = integrate(self.moving_q, gyro_rad_s, dt_s);
+                }
+                self.moving_s += dt_s;
+            }
             for (s, a) in self
                 .moving_sum
                 .iter_mut()
                 .zip(rotate(self.moving_q, accel_m_s2))
             {
                 *s += a;
-            }
-            if dt_s.is_finite() && dt_s > 0.0 {
-                self.moving_s += dt_s;
-                self.moving_q = integrate(self.moving_q, gyro_rad_s, dt_s);
             }
             if self.align_n >= ALIGN_SAMPLES {
                 self.align(self.align_sum);
