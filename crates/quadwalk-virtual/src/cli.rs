@@ -208,7 +208,7 @@ fn measured(s: &quadwalk_physics::MeasuredState) -> String {
 }
 
 /// What the robot application makes of it: the body's state, the IMU, its estimate and the
-/// levelling (`Walking, IMU ok: attitude roll +0.1° pitch -0.3°, levelling roll +0.0° pitch
+/// levelling (`robot Walking, IMU ok: attitude roll +0.1° pitch -0.3°, levelling roll +0.0° pitch
 /// +10.2°`).
 fn robot_view(status: &Status) -> String {
     let tick = &status.tick;

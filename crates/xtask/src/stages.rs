@@ -441,7 +441,7 @@ impl Ctx {
     /// the test stage's own, not a rebuild: `cargo test -p` would unify the dependencies'
     /// features for that package alone and build most of the dependency tree a second time
     /// (five minutes on two cores, cold). They run, as under `cargo test`, in the package's
-    /// folder.
+    /// folder; the echo shows the binary's path.
     pub fn ignored_tests(&self, package: &str, tests: &[&str]) -> Result<Vec<Cmd>, Error> {
         let build = self.cargo().args([
             "test",
@@ -462,10 +462,7 @@ impl Ctx {
                         source.display()
                     ))
                 })?;
-                Ok(Cmd::new(executable)
-                    .label(&format!("{package}/tests/{test}"))
-                    .dir(&package_dir)
-                    .arg("--ignored"))
+                Ok(Cmd::new(executable).dir(&package_dir).arg("--ignored"))
             })
             .collect()
     }
