@@ -336,7 +336,6 @@ impl RobotConfig {
         if self.stand.height_m >= l.femur_m + l.tibia_m {
             return Err(ConfigError::OutOfRange(ConfigField::StandHeight));
         }
-
         let mut used = [false; 16];
         for leg in LegId::ALL {
             for joint in Joint::ALL {
@@ -362,9 +361,7 @@ impl RobotConfig {
         }
         Ok(())
     }
-}
 
-impl RobotConfig {
     /// Every foot at its neutral point `crouch_height_m` below the body is within the leg's
     /// reach. (A servo whose limits stop short of the crouch holds its limit there, as for the
     /// walking position.)

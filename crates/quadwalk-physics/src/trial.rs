@@ -295,8 +295,8 @@ impl Trial {
     /// One control tick with `command`: the core's output (the measured state is
     /// [`Trial::state`]).
     pub fn tick(&mut self, command: &Command) -> &TickOutput {
-        self.fed = self.feedback.as_ref().map(|_| self.rig.imu_mean);
         let imu = self.rig.imu_mean;
+        self.fed = self.feedback.is_some().then_some(imu);
         let measurement = self
             .feedback
             .as_mut()

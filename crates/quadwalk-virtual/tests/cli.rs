@@ -10,8 +10,9 @@ use common::Client;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use quadwalk_link::{Report, Request};
+use std::ffi::OsStr;
 use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
+use std::process::{Child, ChildStdout, Command, Stdio};
 use std::time::{Duration, Instant};
 
 const BIN: &str = env!("CARGO_BIN_EXE_quadwalk-virtual");
@@ -43,19 +44,24 @@ fn sigterm_stops_it_as_cleanly_as_ctrl_c() {
     serve_then_stop_with(Signal::SIGTERM);
 }
 
+/// The program started with `args`, its stdout read line by line.
+fn spawn(args: &[&OsStr]) -> (Child, BufReader<ChildStdout>) {
+    let mut child = Command::new(BIN)
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = BufReader::new(child.stdout.take().unwrap());
+    (child, stdout)
+}
+
 /// Starts the program with a `--link` symlink, pings it there, sends `signal`: it must exit
 /// with 0 and remove the symlink.
 fn serve_then_stop_with(signal: Signal) {
     let dir = tempfile::tempdir().unwrap();
     let link = dir.path().join("robot");
-    let mut child = Command::new(BIN)
-        .arg("--link")
-        .arg(&link)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    let (mut child, mut stdout) = spawn(&["--link".as_ref(), link.as_os_str()]);
     let mut line = String::new();
     stdout.read_line(&mut line).unwrap();
     let device = line
@@ -100,13 +106,7 @@ fn serve_then_stop_with(signal: Signal) {
 /// physics' (state, IMU status, attitude estimate, levelling), and Ctrl-C prints the verdict.
 #[test]
 fn on_the_physics_it_reports_the_robots_view_every_5_s_and_the_verdict_on_ctrl_c() {
-    let mut child = Command::new(BIN)
-        .args(["--physics", "--slope", "10"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    let (mut child, mut stdout) = spawn(&["--physics".as_ref(), "--slope".as_ref(), "10".as_ref()]);
     let mut lines = Vec::new();
     let report = loop {
         let mut line = String::new();

@@ -186,19 +186,16 @@ impl Cmd {
             .stderr(Stdio::inherit())
             .output()
             .map_err(|e| self.spawn_error(e))?;
-        if out.status.success() {
-            Ok(String::from_utf8_lossy(&out.stdout).into_owned())
-        } else {
-            Err(Error::Failed {
-                cmd: self.display(),
-                status: out.status,
-            })
-        }
+        self.stdout_of(out)
     }
 
     /// [`Cmd::probe`], then its stdout as text, failing unless it exits 0.
     pub fn probe_stdout(&self) -> Result<String, Error> {
-        let out = self.probe()?;
+        self.stdout_of(self.probe()?)
+    }
+
+    /// `out`'s stdout as text, failing unless the command exited 0.
+    fn stdout_of(&self, out: Output) -> Result<String, Error> {
         if out.status.success() {
             Ok(String::from_utf8_lossy(&out.stdout).into_owned())
         } else {

@@ -143,16 +143,8 @@ fn reading(imu: Option<(f32, f32)>) -> Result<ImuSample, ImuError> {
     let g = 9.806_65;
     Ok(ImuSample {
         gyro_rad_s: [rate, -0.01, 0.0],
-        accel_m_s2: [0.0, g * libm_sin(roll), g * libm_cos(roll)],
+        accel_m_s2: [0.0, g * libm::sinf(roll), g * libm::cosf(roll)],
     })
-}
-
-/// Small-angle sine and cosine (enough for a scripted tilt; the harness has no libm).
-fn libm_sin(x: f32) -> f32 {
-    x - x * x * x / 6.0
-}
-fn libm_cos(x: f32) -> f32 {
-    1.0 - x * x / 2.0 + x * x * x * x / 24.0
 }
 
 /// The host's side: frames for the next step.
