@@ -28,12 +28,13 @@
 //! (support polygon, COM, margin).
 
 use crate::balance::{Levelling, Measured, Measurement};
-use crate::config::RobotConfig;
+use crate::config::{GaitTiming, RobotConfig};
 use crate::gait::{Gait, StepMotion, frac, swing_point};
 use crate::leg::{self, Joint, JointAngles, LegId, LegPoints};
+use crate::planner::{self, Planner};
 use crate::servo::{JointCommand, TimedMove};
 use crate::stability::{
-    SupportPolygon, center_of_mass, closest_on_segment, closest_safe_point, shift_gain, smoothstep,
+    SupportPolygon, center_of_mass, closest_safe_point, handover_point, shift_gain, smoothstep,
 };
 use crate::steering::{Steering, SteeringError, step_motion};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
@@ -47,6 +48,10 @@ pub const SHIFT_TIME_S: f32 = 0.3;
 /// Extra margin the compensation aims for beyond the configured one, absorbing the COM model's
 /// linearisation, metres.
 const MARGIN_BUFFER_M: f32 = 0.003;
+
+/// Under the planner, how far either side of a shared diagonal the COM is when one swing ends
+/// and the next begins, metres: the margin at those hand-overs.
+const CROSSING_M: f32 = 0.004;
 
 /// Shortest four-foot phase, as a fraction of the gait cycle, that holds a whole COM transition
 /// between two support triangles. A shorter one (stance fraction 0.75 has none) makes the
@@ -266,6 +271,10 @@ pub struct TickOutput {
     pub ground_speed_mps: f32,
     /// Yaw rate of the body, rad/s.
     pub yaw_rate_rps: f32,
+    /// The command asked for more speed than the gait can walk at with the servos within their
+    /// limits ([`crate::planner`]); `ground_speed_mps` is the speed walked. Never set under the
+    /// seed's timing.
+    pub speed_limited: bool,
     /// The measured attitude this tick ran on ([`Body::tick_measured`]), if any.
     pub measurement: Option<Measurement>,
     /// The levelling's correction, `(roll, pitch)` radians, on top of the posture inputs.
@@ -290,7 +299,8 @@ impl TickOutput {
 struct Foot {
     /// Position in the footprint frame.
     position: Vector3<f32>,
-    /// Where the current (or last) swing started, ground plane.
+    /// Where the current (or last) swing started, ground plane (under the planner, carried
+    /// with the ground while the foot swings).
     liftoff: Vector2<f32>,
 }
 
@@ -332,11 +342,13 @@ impl Odometry {
     }
 }
 
-/// A body shift that runs from `from` over [`SHIFT_TIME_S`], eased by [`smoothstep`].
+/// A body shift that runs from `from` over `duration_s` ([`SHIFT_TIME_S`] under the seed's
+/// timing), eased by [`smoothstep`].
 #[derive(Clone, Copy, Debug)]
 struct ShiftBlend {
     from: Vector2<f32>,
     elapsed_s: f32,
+    duration_s: f32,
 }
 
 impl ShiftBlend {
@@ -344,18 +356,24 @@ impl ShiftBlend {
     const DONE: ShiftBlend = ShiftBlend {
         from: Vector2::new(0.0, 0.0),
         elapsed_s: SHIFT_TIME_S,
+        duration_s: SHIFT_TIME_S,
     };
 
-    /// A blend that starts now from `from`.
-    fn starting_at(from: Vector2<f32>) -> ShiftBlend {
+    /// A blend that starts now from `from` and lasts `duration_s`.
+    fn starting_at(from: Vector2<f32>, duration_s: f32) -> ShiftBlend {
         ShiftBlend {
             from,
             elapsed_s: 0.0,
+            duration_s,
         }
     }
 
+    fn is_done(&self) -> bool {
+        self.elapsed_s >= self.duration_s
+    }
+
     fn progress(&self) -> f32 {
-        smoothstep(self.elapsed_s / SHIFT_TIME_S)
+        smoothstep(self.elapsed_s / self.duration_s)
     }
 
     /// The shift on the way from `from` to `to`.
@@ -501,6 +519,22 @@ pub struct Body {
     gait: Gait,
     /// The swing order when COM compensation applies to `gait`.
     sequence: Option<[(LegId, f32); 4]>,
+    /// The stance fraction `gait` walks at: the configured one, or under the planner
+    /// [`planner::compensated_stance`].
+    stance: f32,
+    /// The planner's bounds of this robot ([`GaitTiming::Servo`]).
+    planner: Planner,
+    /// Under the planner: the fastest stance-foot speed of `gait`, m/s.
+    top_speed_mps: f32,
+    /// Under the planner: the COM path's shortest cycle in `gait`, s (0 without one).
+    shift_cycle_s: f32,
+    /// How long the shift before the first step and back after the last takes, s.
+    blend_s: f32,
+    /// The last tick's command asked for more than the top speed.
+    speed_limited: bool,
+    /// The ground's motion per stance the gait last walked with (the planner's COM path runs
+    /// on it).
+    motion: StepMotion,
     state: State,
     /// The gait clock; it keeps its last value while standing.
     phase: f32,
@@ -557,6 +591,13 @@ impl Body {
             steering: Steering::STAND,
             gait: Gait::Walk,
             sequence: None,
+            stance: config.gait.stance_fraction,
+            planner: Planner::new(&config, &neutral),
+            top_speed_mps: 0.0,
+            shift_cycle_s: 0.0,
+            blend_s: SHIFT_TIME_S,
+            speed_limited: false,
+            motion: StepMotion::NONE,
             state: State::Standing,
             phase: 0.0,
             feet: neutral.map(|n| Foot {
@@ -585,9 +626,9 @@ impl Body {
             gravity: None,
             tick: 0,
         };
-        body.set_gait(Gait::Walk);
-        // Seed the COM estimate with the standing pose.
+        // Seed the COM estimate with the standing pose (the planner's COM path starts there).
         body.com_ground = body.output(0.0, None).com_ground_m;
+        body.set_gait(Gait::Walk);
         Ok(body)
     }
 
@@ -629,11 +670,70 @@ impl Body {
 
     fn set_gait(&mut self, gait: Gait) {
         self.gait = gait;
-        self.sequence = if self.config.gait.com_compensation {
-            gait.swing_sequence(self.config.gait.stance_fraction)
+        let cfg = &self.config.gait;
+        let planned = cfg.timing == GaitTiming::Servo;
+        self.stance = if planned && cfg.com_compensation {
+            planner::compensated_stance(&gait, cfg.stance_fraction)
+        } else {
+            cfg.stance_fraction
+        };
+        self.sequence = if cfg.com_compensation {
+            gait.swing_sequence(self.stance)
         } else {
             None
         };
+        if planned {
+            let swing = 1.0 - self.stance;
+            let (shift_cycle_s, reach_m) = match &self.sequence {
+                Some(seq) => planner::com_bounds(
+                    &self.support(seq, &StepMotion::NONE),
+                    self.inset_m(),
+                    CROSSING_M,
+                    &self.unshifted_com(),
+                    &self.config.limits,
+                ),
+                None => (0.0, 0.0),
+            };
+            let limits = &self.config.limits;
+            self.shift_cycle_s = shift_cycle_s;
+            self.top_speed_mps = self.planner.top_speed_mps(swing, shift_cycle_s);
+            // A smoothstep over d peaks at 1.5·d/t and 6·d/t².
+            self.blend_s = SHIFT_TIME_S
+                .max(1.5 * reach_m / limits.body_speed_mps)
+                .max(crate::fpu::sqrtf(6.0 * reach_m / limits.body_accel_mps2));
+        }
+    }
+
+    /// The support the planner's COM path runs on, the ground moving by `motion` per stance.
+    fn support<'a>(
+        &'a self,
+        seq: &'a [(LegId, f32); 4],
+        motion: &'a StepMotion,
+    ) -> planner::Support<'a> {
+        planner::Support {
+            seq,
+            offsets: self.gait.offsets(),
+            stance: self.stance,
+            neutral: &self.neutral,
+            motion,
+        }
+    }
+
+    /// How far inside the support triangle the compensation aims, metres.
+    fn inset_m(&self) -> f32 {
+        self.config.gait.stability_margin_m + MARGIN_BUFFER_M
+    }
+
+    /// The COM's ground projection the body would have without the compensation's shift.
+    fn unshifted_com(&self) -> Vector2<f32> {
+        self.com_ground - self.shift * self.shift_gain
+    }
+
+    /// The fastest ground speed of the body walking straight in the current gait with the
+    /// servos within their limits, m/s ([`crate::planner`]); `None` under the seed's timing,
+    /// which has no such limit.
+    pub fn top_speed_mps(&self) -> Option<f32> {
+        (self.config.gait.timing == GaitTiming::Servo).then_some(self.top_speed_mps)
     }
 
     /// Advances the body by `dt` seconds under `command` and returns every joint command.
@@ -744,7 +844,7 @@ impl Body {
                 blend.elapsed_s += dt;
                 if !motion_inputs {
                     self.enter_standing();
-                } else if blend.elapsed_s >= SHIFT_TIME_S {
+                } else if blend.is_done() {
                     self.state = State::Walking;
                 }
             }
@@ -838,7 +938,7 @@ impl Body {
             self.phase = 0.0;
             self.state = if self.sequence.is_some() {
                 State::Starting {
-                    blend: ShiftBlend::starting_at(self.shift),
+                    blend: ShiftBlend::starting_at(self.shift, self.blend_s),
                 }
             } else {
                 // Any shift left from a compensated gait keeps settling.
@@ -875,7 +975,7 @@ impl Body {
 
     fn enter_standing(&mut self) {
         self.state = State::Standing;
-        self.settle = ShiftBlend::starting_at(self.shift);
+        self.settle = ShiftBlend::starting_at(self.shift, self.blend_s);
     }
 
     fn reset_feet(&mut self) {
@@ -888,17 +988,17 @@ impl Body {
     /// The gait clock while walking: feet, odometry, phase, and the end of a stop once every
     /// foot has landed. Returns the ground speed (m/s) and the yaw rate (rad/s).
     fn run_gait(&mut self, dt: f32) -> (f32, f32) {
-        if !self.state.is_walking() {
+        self.speed_limited = false;
+        let starting = matches!(self.state, State::Starting { .. });
+        if !(self.state.is_walking() || starting) {
             return (0.0, 0.0);
         }
-        let gait_cfg = &self.config.gait;
-        let motion = step_motion(&self.config, &self.steering, self.neutral_radius_m);
-        let stance = gait_cfg.stance_fraction;
-        let cadence = self
-            .steering
-            .speed_mps
-            .max(MIN_CADENCE * gait_cfg.max_speed_mps);
-        let cycle_s = gait_cfg.stride_m / cadence;
+        let (motion, cycle_s) = self.timing();
+        if starting {
+            // The clock waits for the shift; the planner's COM path already knows the motion.
+            return (0.0, 0.0);
+        }
+        let stance = self.stance;
         let dphase = (dt / cycle_s).min(0.5 * stance.min(1.0 - stance));
         let touched_down = self.advance_feet(&motion, dphase);
         let (d, dyaw) = motion.body_motion(dphase / stance);
@@ -920,6 +1020,35 @@ impl Body {
         )
     }
 
+    /// The ground's motion per stance and the gait cycle (s) for the steering: the seed's, or
+    /// the planner's for the servos (which then also notes the motion and whether it capped
+    /// the speed).
+    fn timing(&mut self) -> (StepMotion, f32) {
+        let gait_cfg = &self.config.gait;
+        let seed_motion = step_motion(&self.config, &self.steering, self.neutral_radius_m);
+        let cadence = self
+            .steering
+            .speed_mps
+            .max(MIN_CADENCE * gait_cfg.max_speed_mps);
+        let seed_cycle_s = gait_cfg.stride_m / cadence;
+        match gait_cfg.timing {
+            GaitTiming::Seed => (seed_motion, seed_cycle_s),
+            GaitTiming::Servo => {
+                let t = self.planner.timing(
+                    &seed_motion,
+                    seed_cycle_s,
+                    self.stance,
+                    1.0 - self.stance,
+                    self.top_speed_mps,
+                    self.shift_cycle_s,
+                );
+                self.speed_limited = t.limited;
+                self.motion = seed_motion.scaled(t.scale);
+                (self.motion, t.cycle_s)
+            }
+        }
+    }
+
     /// The body shift of the COM compensation for this tick.
     fn compensation_shift(&mut self, dt: f32) -> Vector2<f32> {
         match (&self.state, &self.sequence) {
@@ -936,18 +1065,32 @@ impl Body {
         }
     }
 
-    /// The body shift that puts the COM on [`Body::plan_shift`]'s target.
+    /// The body shift that puts the COM on its planned target: [`Body::plan_shift`]'s under the
+    /// seed's timing, the planner's path ([`planner::com_target`]) under the planner.
     fn planned_shift(&self, seq: &[(LegId, f32); 4]) -> Vector2<f32> {
         let gain = self.shift_gain;
         let unshifted_com = self.com_ground - self.shift * gain;
-        self.plan_shift(seq, &unshifted_com) / gain
+        let target = match self.config.gait.timing {
+            GaitTiming::Seed => self.plan_shift(seq, &unshifted_com),
+            GaitTiming::Servo => {
+                planner::com_target(
+                    &self.support(seq, &self.motion),
+                    self.inset_m(),
+                    CROSSING_M,
+                    &unshifted_com,
+                    self.phase,
+                ) - unshifted_com
+            }
+        };
+        target / gain
     }
 
     /// Moves every foot through `dphase` of the gait: stance feet with the ground (all by the
     /// same rigid motion, so none slips), swing feet along the Bézier to their touchdown point.
     /// Returns the feet that touched down.
     fn advance_feet(&mut self, motion: &StepMotion, dphase: f32) -> [bool; 4] {
-        let stance = self.config.gait.stance_fraction;
+        let stance = self.stance;
+        let planned = self.config.gait.timing == GaitTiming::Servo;
         let offsets = self.gait.offsets();
         // One rigid motion for every stance foot this tick, one for every touchdown point.
         let tick_move = motion.rigid(-dphase / stance);
@@ -969,19 +1112,33 @@ impl Body {
                 let q = motion.carry(&p.xy(), fraction);
                 Vector3::new(q.x, q.y, 0.0)
             };
+            let t = (p1 - stance) / (1.0 - stance);
+            // Under the planner the swing runs between two points fixed on the ground: the
+            // lift-off point, carried with the ground, and the point that will be the touchdown
+            // point after the rest of the swing (1 − p1 of the cycle).
+            let planned_swing = |foot: &mut Foot| {
+                let touchdown = motion.ground_point(&neutral, 0.5 + (1.0 - p1) / stance);
+                foot.position = planner::swing_point(&foot.liftoff, &touchdown, t, height);
+            };
             if p0 <= stance {
                 if p1 <= stance {
                     let q = tick_move.apply(&foot.position.xy());
                     foot.position = Vector3::new(q.x, q.y, 0.0);
+                } else if planned {
+                    foot.liftoff = tick_move.apply(&foot.position.xy());
+                    planned_swing(foot);
                 } else {
                     let lifted = ground(&foot.position, (stance - p0) / stance);
                     foot.liftoff = lifted.xy();
-                    let t = (p1 - stance) / (1.0 - stance);
                     foot.position = swing_point(&foot.liftoff, &touchdown(), t, height);
                 }
             } else if p1 < 1.0 {
-                let t = (p1 - stance) / (1.0 - stance);
-                foot.position = swing_point(&foot.liftoff, &touchdown(), t, height);
+                if planned {
+                    foot.liftoff = tick_move.apply(&foot.liftoff);
+                    planned_swing(foot);
+                } else {
+                    foot.position = swing_point(&foot.liftoff, &touchdown(), t, height);
+                }
             } else {
                 let touchdown = touchdown();
                 let landed = Vector3::new(touchdown.x, touchdown.y, 0.0);
@@ -995,7 +1152,7 @@ impl Body {
     /// The COM target (ground plane, footprint frame) of the compensation at the current phase,
     /// relative to the COM the body would have unshifted.
     fn plan_shift(&self, seq: &[(LegId, f32); 4], unshifted: &Vector2<f32>) -> Vector2<f32> {
-        let stance = self.config.gait.stance_fraction;
+        let stance = self.stance;
         let swing = 1.0 - stance;
         let inset = self.config.gait.stability_margin_m + MARGIN_BUFFER_M;
         let ground = self.feet.map(|f| f.position.xy());
@@ -1100,6 +1257,7 @@ impl Body {
             yaw_rate_rps: 0.0,
             measurement: self.measured.map(|m| m.m),
             levelling_rad: self.level.correction(),
+            speed_limited: self.speed_limited,
             error,
         }
     }
@@ -1217,63 +1375,11 @@ impl Body {
                 target_m: target,
                 target_in_footprint_m: target_fp,
                 phase,
-                stance: !walking || phase <= cfg.gait.stance_fraction,
+                stance: !walking || phase <= self.stance,
                 reachable: solved.is_ok(),
             };
         }
     }
-}
-
-/// A point in both support triangles of a hand-over from `from`'s swing to `to`'s, closest to
-/// `near`: on the diagonal the two triangles share when `from` and `to` are diagonal to each
-/// other, else inside the triangle of the two shared feet and the diagonals' crossing.
-fn handover_point(
-    ground: &[Vector2<f32>; 4],
-    from: LegId,
-    to: LegId,
-    inset: f32,
-    near: &Vector2<f32>,
-) -> Vector2<f32> {
-    let mut shared = [Vector2::zeros(); 2];
-    for (slot, leg) in shared
-        .iter_mut()
-        .zip(LegId::ALL.iter().filter(|leg| **leg != from && **leg != to))
-    {
-        *slot = ground[leg.index()];
-    }
-    let [a, b] = shared;
-    // c stays down while `from` swings; d stays down while `to` swings.
-    let c = ground[to.index()];
-    let d = ground[from.index()];
-    let ab = b - a;
-    let side_c = ab.perp(&(c - a));
-    let side_d = ab.perp(&(d - a));
-    if side_c * side_d <= 0.0 {
-        return closest_on_segment(near, &a, &b);
-    }
-    // The crossing of the quadrilateral's diagonals: a–c with b–d, or a–d with b–c, whichever
-    // pair of segments really crosses.
-    match segment_crossing(&a, &c, &b, &d).or_else(|| segment_crossing(&a, &d, &b, &c)) {
-        Some(x) => closest_safe_point(&[a, b, x], inset, near),
-        None => closest_on_segment(near, &a, &b),
-    }
-}
-
-/// Where segments p0–p1 and q0–q1 cross, if they do.
-fn segment_crossing(
-    p0: &Vector2<f32>,
-    p1: &Vector2<f32>,
-    q0: &Vector2<f32>,
-    q1: &Vector2<f32>,
-) -> Option<Vector2<f32>> {
-    let (r, q) = (p1 - p0, q1 - q0);
-    let denom = r.perp(&q);
-    if libm::fabsf(denom) < 1e-9 {
-        return None;
-    }
-    let t = (q0 - p0).perp(&q) / denom;
-    let u = (q0 - p0).perp(&r) / denom;
-    ((0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u)).then(|| p0 + r * t)
 }
 
 /// The angles that joint commands hold, `[coax, femur, tibia]`.

@@ -87,6 +87,94 @@ pub struct GaitParams {
     pub com_compensation: bool,
     /// Stability margin the compensation keeps, metres.
     pub stability_margin_m: f32,
+    /// How the cycle, the swing and the COM shift are timed: the seed's, or planned for the
+    /// servos ([`crate::planner`]).
+    pub timing: GaitTiming,
+}
+
+/// How the gait's cycle, swing and COM shift are timed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GaitTiming {
+    /// The seed's timing, bit for bit: the cycle lasts `stride / speed`, the swing follows the
+    /// seed's Bézier in the body's frame, and the COM shift runs within the four-foot phase.
+    /// It asks the servos for more than their no-load speed (`crates/quadwalk-physics/README.md`).
+    Seed,
+    /// Planned for the servos ([`crate::planner`]): every joint within
+    /// [`MotionLimits::servo_speed_fraction`] of its servo's no-load speed, the swing at rest
+    /// relative to the ground at lift-off and touch-down, the COM shift spread over the cycle.
+    Servo,
+}
+
+impl GaitTiming {
+    /// The timing's name in the robot files (`seed`, `servo`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            GaitTiming::Seed => "seed",
+            GaitTiming::Servo => "servo",
+        }
+    }
+
+    /// The timing named `name` in the robot files.
+    pub fn from_name(name: &str) -> Option<GaitTiming> {
+        [GaitTiming::Seed, GaitTiming::Servo]
+            .into_iter()
+            .find(|t| t.name() == name)
+    }
+}
+
+/// What the actuators can do: the limits the motion planner keeps ([`crate::planner`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotionLimits {
+    /// No-load speed of the 20 kg·cm servos, rad/s (the robot files' `[servo_model.20kg]`).
+    pub servo_20kg_rad_s: f32,
+    /// No-load speed of the 35 kg·cm servos, rad/s (the robot files' `[servo_model.35kg]`).
+    pub servo_35kg_rad_s: f32,
+    /// The largest fraction of its servo's no-load speed a joint is commanded, `(0, 1]`: the
+    /// rest is the servo's headroom for its load.
+    pub servo_speed_fraction: f32,
+    /// The COM compensation's largest body speed, m/s.
+    pub body_speed_mps: f32,
+    /// The COM compensation's largest body acceleration, m/s².
+    pub body_accel_mps2: f32,
+}
+
+impl MotionLimits {
+    /// The datasheet servos' no-load speeds ([`ServoKind::no_load_s_per_60deg`]), joints at
+    /// 70 % of them, the body shifted at up to 0.1 m/s and 1 m/s².
+    pub const DEFAULT: MotionLimits = MotionLimits {
+        servo_20kg_rad_s: speed_from_s_per_60deg(ServoKind::Servo20Kg.no_load_s_per_60deg()),
+        servo_35kg_rad_s: speed_from_s_per_60deg(ServoKind::Servo35Kg.no_load_s_per_60deg()),
+        servo_speed_fraction: 0.7,
+        body_speed_mps: 0.1,
+        body_accel_mps2: 1.0,
+    };
+
+    /// The no-load speed of a servo of `kind`, rad/s.
+    pub const fn no_load_rad_s(&self, kind: ServoKind) -> f32 {
+        match kind {
+            ServoKind::Servo20Kg => self.servo_20kg_rad_s,
+            ServoKind::Servo35Kg => self.servo_35kg_rad_s,
+        }
+    }
+
+    /// True when every limit is finite and positive and the fraction at most 1.
+    pub fn is_valid(&self) -> bool {
+        [
+            self.servo_20kg_rad_s,
+            self.servo_35kg_rad_s,
+            self.servo_speed_fraction,
+            self.body_speed_mps,
+            self.body_accel_mps2,
+        ]
+        .iter()
+        .all(|v| v.is_finite() && *v > 0.0)
+            && self.servo_speed_fraction <= 1.0
+    }
+}
+
+/// A datasheet's no-load speed, seconds per 60°, in rad/s.
+pub const fn speed_from_s_per_60deg(s_per_60deg: f32) -> f32 {
+    core::f32::consts::FRAC_PI_3 / s_per_60deg
 }
 
 /// How far the posture inputs move the body at full input (±1).
@@ -125,6 +213,8 @@ pub struct RobotConfig {
     pub servo_move_speed_dps: f32,
     /// What the body does with a measured attitude ([`crate::balance`]).
     pub balance: BalanceParams,
+    /// What the servos and the body can do: the planner's limits.
+    pub limits: MotionLimits,
 }
 
 const fn seed_servo(leg: LegId, joint: Joint) -> ServoCalibration {
@@ -195,7 +285,8 @@ const fn seed_leg(leg: LegId) -> [ServoCalibration; 3] {
 
 impl RobotConfig {
     /// The seed robot with quadwalk's defaults: stance fraction 0.8 and COM compensation on, the
-    /// settings under which the walk gait is statically stable (docs/design.md §4.6).
+    /// settings under which the walk gait is statically stable (docs/design.md §4.6), and the
+    /// seed's timing ([`GaitTiming::Seed`]), which the seed-parity tests compare.
     pub const SEED: RobotConfig = RobotConfig {
         geometry: Geometry {
             body_length_m: 0.282,
@@ -228,6 +319,7 @@ impl RobotConfig {
             max_speed_mps: 0.4,
             com_compensation: true,
             stability_margin_m: 0.010,
+            timing: GaitTiming::Seed,
         },
         posture: PostureLimits {
             height_m: 0.030,
@@ -248,6 +340,15 @@ impl RobotConfig {
         },
         servo_move_speed_dps: 120.0,
         balance: BalanceParams::DEFAULT,
+        limits: MotionLimits::DEFAULT,
+    };
+
+    /// The seed robot with the motion planned for its servos ([`GaitTiming::Servo`]): what
+    /// the default robot files run.
+    pub const PLANNED: RobotConfig = {
+        let mut c = Self::SEED;
+        c.gait.timing = GaitTiming::Servo;
+        c
     };
 
     /// The seed robot exactly as the seed ran it: stance fraction 0.75, no COM compensation.
@@ -321,6 +422,9 @@ impl RobotConfig {
         }
         if !(gait.stability_margin_m.is_finite() && gait.stability_margin_m >= 0.0) {
             return Err(ConfigError::OutOfRange(ConfigField::StabilityMargin));
+        }
+        if !self.limits.is_valid() {
+            return Err(ConfigError::OutOfRange(ConfigField::Limits));
         }
         let p = &self.posture;
         for v in [p.height_m, p.roll_rad, p.pitch_rad, p.yaw_rad, p.shift_m] {
@@ -417,6 +521,8 @@ pub enum ConfigField {
     Pca9685,
     /// `balance`
     Balance,
+    /// `limits`
+    Limits,
 }
 
 /// Why a [`RobotConfig`] was rejected.

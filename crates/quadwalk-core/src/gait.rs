@@ -156,6 +156,14 @@ impl StepMotion {
         rotation_rad: 0.0,
     };
 
+    /// The motion with its translation and its turn both times `k`: the same turn centre.
+    pub fn scaled(&self, k: f32) -> StepMotion {
+        StepMotion {
+            translation_m: self.translation_m * k,
+            rotation_rad: self.rotation_rad * k,
+        }
+    }
+
     /// True when this motion moves the feet at all.
     pub fn is_moving(&self) -> bool {
         self.translation_m.x != 0.0 || self.translation_m.y != 0.0 || self.rotation_rad != 0.0

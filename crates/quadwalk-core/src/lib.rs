@@ -49,6 +49,7 @@ pub mod config;
 mod fpu;
 pub mod gait;
 pub mod leg;
+pub mod planner;
 pub mod servo;
 pub mod stability;
 pub mod steering;
@@ -59,8 +60,8 @@ pub use body::{
     Body, BodyState, Command, CommandError, FootState, MAX_DT_S, Mode, SHIFT_TIME_S, TickOutput,
 };
 pub use config::{
-    ConfigError, ConfigField, GaitParams, Geometry, LegGeometry, MassModel, PostureLimits,
-    RobotConfig, StandingPose,
+    ConfigError, ConfigField, GaitParams, GaitTiming, Geometry, LegGeometry, MassModel,
+    MotionLimits, PostureLimits, RobotConfig, StandingPose, speed_from_s_per_60deg,
 };
 pub use gait::{Gait, StepMotion, step_curve};
 pub use leg::{

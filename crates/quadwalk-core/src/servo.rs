@@ -19,6 +19,17 @@ pub enum ServoKind {
     Servo35Kg,
 }
 
+impl ServoKind {
+    /// The class's datasheet no-load time for 60°, seconds: 0.16 s (DS3218, 6.8 V) and
+    /// 0.13 s (DS3235 class, 6.8 V). The robot files' `[servo_model.*]` may say otherwise.
+    pub const fn no_load_s_per_60deg(self) -> f32 {
+        match self {
+            ServoKind::Servo20Kg => 0.16,
+            ServoKind::Servo35Kg => 0.13,
+        }
+    }
+}
+
 /// How the joint angle's positive sense maps onto the servo's degree scale.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Direction {

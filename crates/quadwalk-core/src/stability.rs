@@ -8,7 +8,7 @@
 
 use crate::config::MassModel;
 use crate::fpu::{norm, sqrtf};
-use crate::leg::LegPoints;
+use crate::leg::{LegId, LegPoints};
 use nalgebra::{Vector2, Vector3};
 
 /// The support polygon: the convex hull of the feet in stance, counter-clockwise, ground plane.
@@ -228,6 +228,110 @@ pub fn closest_safe_point(t: &[Vector2<f32>; 3], inset: f32, p: &Vector2<f32>) -
         }
     }
     best
+}
+
+/// A point in both support triangles of a hand-over from `from`'s swing to `to`'s, closest to
+/// `near`: on the diagonal the two triangles share when `from` and `to` are diagonal to each
+/// other, else inside the triangle of the two shared feet and the diagonals' crossing.
+pub(crate) fn handover_point(
+    ground: &[Vector2<f32>; 4],
+    from: LegId,
+    to: LegId,
+    inset: f32,
+    near: &Vector2<f32>,
+) -> Vector2<f32> {
+    let mut shared = [Vector2::zeros(); 2];
+    for (slot, leg) in shared
+        .iter_mut()
+        .zip(LegId::ALL.iter().filter(|leg| **leg != from && **leg != to))
+    {
+        *slot = ground[leg.index()];
+    }
+    let [a, b] = shared;
+    // c stays down while `from` swings; d stays down while `to` swings.
+    let c = ground[to.index()];
+    let d = ground[from.index()];
+    let ab = b - a;
+    let side_c = ab.perp(&(c - a));
+    let side_d = ab.perp(&(d - a));
+    if side_c * side_d <= 0.0 {
+        return closest_on_segment(near, &a, &b);
+    }
+    // The crossing of the quadrilateral's diagonals: a–c with b–d, or a–d with b–c, whichever
+    // pair of segments really crosses.
+    match segment_crossing(&a, &c, &b, &d).or_else(|| segment_crossing(&a, &d, &b, &c)) {
+        Some(x) => closest_safe_point(&[a, b, x], inset, near),
+        None => closest_on_segment(near, &a, &b),
+    }
+}
+
+/// Where segments p0–p1 and q0–q1 cross, if they do.
+pub(crate) fn segment_crossing(
+    p0: &Vector2<f32>,
+    p1: &Vector2<f32>,
+    q0: &Vector2<f32>,
+    q1: &Vector2<f32>,
+) -> Option<Vector2<f32>> {
+    let (r, q) = (p1 - p0, q1 - q0);
+    let denom = r.perp(&q);
+    if libm::fabsf(denom) < 1e-9 {
+        return None;
+    }
+    let t = (q0 - p0).perp(&q) / denom;
+    let u = (q0 - p0).perp(&r) / denom;
+    ((0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u)).then(|| p0 + r * t)
+}
+
+/// Where the COM passes from one swing's support triangle to the next's
+/// ([`crate::GaitTiming::Servo`]'s COM path).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Handover {
+    /// Both triangles hold this point with the inset: the COM may rest there.
+    Shared(Vector2<f32>),
+    /// The triangles share only a diagonal: the first swing ends with the COM at `exit`, the
+    /// next begins with it at `entry`, either side of the diagonal; it crosses in the four-foot
+    /// phase between.
+    Across {
+        /// Inside the first swing's triangle.
+        exit: Vector2<f32>,
+        /// Inside the next swing's triangle.
+        entry: Vector2<f32>,
+    },
+}
+
+/// The hand-over from `from`'s swing to `to`'s with the feet on the ground at `ground`: the
+/// point of [`handover_point`] when both triangles hold one with `inset`, else the point of the
+/// shared diagonal nearest `near`, moved `crossing` to either side.
+pub(crate) fn handover(
+    ground: &[Vector2<f32>; 4],
+    from: LegId,
+    to: LegId,
+    inset: f32,
+    crossing: f32,
+    near: &Vector2<f32>,
+) -> Handover {
+    let mut shared = [Vector2::zeros(); 2];
+    for (slot, leg) in shared
+        .iter_mut()
+        .zip(LegId::ALL.iter().filter(|leg| **leg != from && **leg != to))
+    {
+        *slot = ground[leg.index()];
+    }
+    let [a, b] = shared;
+    let (c, d) = (ground[to.index()], ground[from.index()]);
+    let ab = b - a;
+    let (side_c, side_d) = (ab.perp(&(c - a)), ab.perp(&(d - a)));
+    if side_c * side_d > 0.0 {
+        return Handover::Shared(handover_point(ground, from, to, inset, near));
+    }
+    let p = closest_on_segment(near, &a, &b);
+    let length = crate::fpu::norm(&ab).max(1e-9);
+    // The unit normal of a–b on c's side: c stays down while `from` swings.
+    let normal = Vector2::new(-ab.y, ab.x) * (libm::copysignf(1.0, side_c) / length);
+    Handover::Across {
+        exit: p + normal * crossing,
+        entry: p - normal * crossing,
+    }
 }
 
 /// 3t² − 2t³ on `[0, 1]`: continuous position and velocity at both ends.

@@ -231,6 +231,7 @@ fn synthetic_tick() -> TickOutput {
         world_from_footprint: pose(-2.5),
         ground_speed_mps: 0.0875,
         yaw_rate_rps: -0.0625,
+        speed_limited: false,
         measurement: Some(Measurement {
             roll_rad: 0.0625,
             pitch_rad: -0.125,

@@ -4,8 +4,9 @@ use crate::error::{ErrorKind, ModelError};
 use crate::lines::{line_of_offset, line_of_toml_key, one_line};
 use crate::servo_model::{KG_CM_NM, ServoModel, ServoModels, speed_from_s_per_60deg};
 use quadwalk_core::{
-    BalanceParams, CalibrationError, ConfigError, ConfigField, Direction, GaitParams, Joint, LegId,
-    Pca9685, PostureLimits, RobotConfig, ServoCalibration, ServoKind, StandingPose,
+    BalanceParams, CalibrationError, ConfigError, ConfigField, Direction, GaitParams, GaitTiming,
+    Joint, LegId, MotionLimits, Pca9685, PostureLimits, RobotConfig, ServoCalibration, ServoKind,
+    StandingPose,
 };
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -21,6 +22,7 @@ struct CalibrationFile {
     gait: Option<GaitTable>,
     posture: Option<PostureTable>,
     balance: Option<BalanceTable>,
+    limits: Option<LimitsTable>,
     servo_model: Option<ServoModelTables>,
 }
 
@@ -140,6 +142,17 @@ struct GaitTable {
     max_speed_mps: Option<f32>,
     com_compensation: Option<bool>,
     stability_margin_m: Option<f32>,
+    timing: Option<Spanned<String>>,
+}
+
+/// The `[limits]` table: what the motion planner keeps the servos and the body within (the
+/// servos' no-load speeds come from `[servo_model.*]`).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LimitsTable {
+    servo_speed_fraction: Option<f32>,
+    body_speed_mps: Option<f32>,
+    body_accel_mps2: Option<f32>,
 }
 
 #[derive(Deserialize)]
@@ -161,6 +174,7 @@ pub(crate) struct Calibration {
     pub gait: GaitParams,
     pub posture: PostureLimits,
     pub balance: BalanceParams,
+    pub limits: MotionLimits,
     pub servo_move_speed_dps: f32,
     pub servo_models: ServoModels,
 }
@@ -305,6 +319,15 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<Calibration, ModelError> {
         set(&mut gait.max_speed_mps, g.max_speed_mps);
         set(&mut gait.com_compensation, g.com_compensation);
         set(&mut gait.stability_margin_m, g.stability_margin_m);
+        if let Some(name) = &g.timing {
+            gait.timing = GaitTiming::from_name(name.get_ref()).ok_or_else(|| {
+                ModelError::new(
+                    file,
+                    at(name.span().start),
+                    ErrorKind::UnknownTiming(name.get_ref().clone()),
+                )
+            })?;
+        }
     }
     let mut posture = seed.posture;
     if let Some(p) = &parsed.posture {
@@ -345,8 +368,17 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<Calibration, ModelError> {
             }
         }
     }
+    let mut limits = seed.limits;
+    limits.servo_20kg_rad_s = servo_models.servo_20kg.no_load_speed_rad_s;
+    limits.servo_35kg_rad_s = servo_models.servo_35kg.no_load_speed_rad_s;
+    if let Some(l) = &parsed.limits {
+        set(&mut limits.servo_speed_fraction, l.servo_speed_fraction);
+        set(&mut limits.body_speed_mps, l.body_speed_mps);
+        set(&mut limits.body_accel_mps2, l.body_accel_mps2);
+    }
     Ok(Calibration {
         servos,
+        limits,
         pca9685: Pca9685 {
             frequency_hz: parsed.pca9685.frequency_hz,
             oscillator_hz: parsed.pca9685.oscillator_hz,
@@ -393,6 +425,7 @@ pub(crate) fn locate_config_error(
             ConfigField::ServoMoveSpeed => (false, key("", "servo_move_speed_dps")),
             ConfigField::Pca9685 => (false, key("pca9685", "")),
             ConfigField::Balance => (false, key("balance", "")),
+            ConfigField::Limits => (false, key("limits", "")),
         },
         ConfigError::Servo { leg, joint, .. } => {
             (false, key(&format!("servo.{}", leg.joint_name(*joint)), ""))
@@ -469,7 +502,7 @@ pub fn to_calibration_toml(config: &RobotConfig) -> String {
     out.push_str(&format!(
         "\n[gait]\nstride_m = {}\nstance_fraction = {}\nswing_height_front_m = {}\n\
          swing_height_rear_m = {}\nmax_turn_radius_m = {}\nmin_turn_radius_m = {}\n\
-         max_speed_mps = {}\ncom_compensation = {}\nstability_margin_m = {}\n",
+         max_speed_mps = {}\ncom_compensation = {}\nstability_margin_m = {}\ntiming = \"{}\"\n",
         float(g.stride_m),
         float(g.stance_fraction),
         float(g.swing_height_front_m),
@@ -479,6 +512,14 @@ pub fn to_calibration_toml(config: &RobotConfig) -> String {
         float(g.max_speed_mps),
         g.com_compensation,
         float(g.stability_margin_m),
+        g.timing.name(),
+    ));
+    let l = &config.limits;
+    out.push_str(&format!(
+        "\n[limits]\nservo_speed_fraction = {}\nbody_speed_mps = {}\nbody_accel_mps2 = {}\n",
+        float(l.servo_speed_fraction),
+        float(l.body_speed_mps),
+        float(l.body_accel_mps2),
     ));
     let p = &config.posture;
     out.push_str(&format!(

@@ -99,7 +99,7 @@ pub fn rust_source(config: &RobotConfig) -> String {
         "    gait: ::quadwalk_core::GaitParams {{ stride_m: {}, stance_fraction: {}, \
          swing_height_front_m: {}, swing_height_rear_m: {}, max_turn_radius_m: {}, \
          min_turn_radius_m: {}, max_speed_mps: {}, com_compensation: {}, \
-         stability_margin_m: {} }},",
+         stability_margin_m: {}, timing: ::quadwalk_core::GaitTiming::{:?} }},",
         f(ga.stride_m),
         f(ga.stance_fraction),
         f(ga.swing_height_front_m),
@@ -109,6 +109,7 @@ pub fn rust_source(config: &RobotConfig) -> String {
         f(ga.max_speed_mps),
         ga.com_compensation,
         f(ga.stability_margin_m),
+        ga.timing,
     );
     let _ = writeln!(
         out,
@@ -160,6 +161,17 @@ pub fn rust_source(config: &RobotConfig) -> String {
         f(a.ki),
         f(a.accel_gate),
         f(a.gravity_m_s2),
+    );
+    let l = &config.limits;
+    let _ = writeln!(
+        out,
+        "    limits: ::quadwalk_core::MotionLimits {{ servo_20kg_rad_s: {}, servo_35kg_rad_s: {}, \
+         servo_speed_fraction: {}, body_speed_mps: {}, body_accel_mps2: {} }},",
+        f(l.servo_20kg_rad_s),
+        f(l.servo_35kg_rad_s),
+        f(l.servo_speed_fraction),
+        f(l.body_speed_mps),
+        f(l.body_accel_mps2),
     );
     out.push_str("};\n");
     out

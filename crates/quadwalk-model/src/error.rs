@@ -210,6 +210,9 @@ pub enum ErrorKind {
         "servo_model.{0}: stall torque, no-load time, full-duty error must be positive and finite, deadband and armature at least 0"
     )]
     ServoModel(&'static str),
+    /// `[gait] timing` names no timing.
+    #[error("gait.timing must be \"seed\" or \"servo\", not \"{0}\"")]
+    UnknownTiming(String),
     /// A `[servo.NAME]` table names no joint of quadwalk.
     #[error("unknown servo `{0}` (servos are named like the joints: lf_coax … rr_tibia)")]
     UnknownServo(String),

@@ -119,6 +119,7 @@ impl Robot {
             pca9685: c.pca9685,
             servo_move_speed_dps: c.servo_move_speed_dps,
             balance: c.balance,
+            limits: c.limits,
         };
         config.validate().map_err(|error| {
             let (in_urdf, line) = locate_config_error(calibration, &error);

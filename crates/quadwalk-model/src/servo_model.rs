@@ -37,20 +37,19 @@ pub const ARMATURE_KG_M2: f32 = 2.3e-3;
 /// 1 kg·cm in N·m (kgf·cm: 9.80665 N × 0.01 m).
 pub const KG_CM_NM: f32 = 0.098_066_5;
 
-/// A datasheet's no-load speed, seconds per 60°, in rad/s.
-pub const fn speed_from_s_per_60deg(s_per_60deg: f32) -> f32 {
-    core::f32::consts::FRAC_PI_3 / s_per_60deg
-}
+pub use quadwalk_core::speed_from_s_per_60deg;
 
 impl ServoModel {
     /// A 20 kg·cm, 270° servo (DS3218 class): 21.5 kg·cm stall at 6.8 V (≈ 2.11 N·m),
     /// 0.16 s/60° no load (≈ 6.54 rad/s), 3 µs deadband; full duty 3° off target (an
     /// estimate: datasheets do not give the proportional band).
-    pub const SERVO_20KG: ServoModel = ServoModel::hobby(21.5, 0.16);
+    pub const SERVO_20KG: ServoModel =
+        ServoModel::hobby(21.5, ServoKind::Servo20Kg.no_load_s_per_60deg());
 
     /// A 35 kg·cm, 270° servo (DS3235 class): 35 kg·cm stall at 6.8 V (≈ 3.43 N·m),
     /// 0.13 s/60° no load (≈ 8.06 rad/s), 3 µs deadband; full duty 3° off target (estimate).
-    pub const SERVO_35KG: ServoModel = ServoModel::hobby(35.0, 0.13);
+    pub const SERVO_35KG: ServoModel =
+        ServoModel::hobby(35.0, ServoKind::Servo35Kg.no_load_s_per_60deg());
 
     /// A hobby servo of the datasheet's stall torque (kg·cm) and no-load time for 60°
     /// (seconds), with the classes' 3 µs deadband, full duty 3° off target and
