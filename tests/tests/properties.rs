@@ -12,9 +12,9 @@
 use proptest::prelude::*;
 use proptest::test_runner::{FileFailurePersistence, RngAlgorithm, TestCaseError, TestRng};
 use quadwalk_core::{
-    Body, BodyState, Command, CommandError, Gait, Input, JointAngles, LegId, MAX_DT_S, Mode,
-    RobotConfig, Steering, SteeringError, TickOutput, Vector2, Vector3, forward_kinematics,
-    inverse_kinematics, step_motion,
+    Body, BodyState, Command, CommandError, Gait, GaitTiming, Input, Joint, JointAngles, LegId,
+    MAX_DT_S, Mode, RobotConfig, Steering, SteeringError, TickOutput, Vector2, Vector3,
+    forward_kinematics, inverse_kinematics, step_motion,
 };
 use quadwalk_tests::body::{
     check_joint_limits, first_non_finite, neutral_radius, walk, yaw, yaw_step,
@@ -48,9 +48,19 @@ fn any_gait() -> impl Strategy<Value = Gait> {
     prop::sample::select(Gait::NAMED.to_vec())
 }
 
-/// The seed robot with quadwalk's defaults (stance 0.8, compensation) or as the seed ran it.
+/// The seed robot with quadwalk's defaults (stance 0.8, compensation) or as the seed ran it,
+/// each with the seed's timing or the planner's.
 fn any_config() -> impl Strategy<Value = RobotConfig> {
-    prop_oneof![Just(RobotConfig::SEED), Just(RobotConfig::SEED_ORIGINAL)]
+    let planned = |mut c: RobotConfig| {
+        c.gait.timing = GaitTiming::Servo;
+        c
+    };
+    prop_oneof![
+        Just(RobotConfig::SEED),
+        Just(RobotConfig::SEED_ORIGINAL),
+        Just(planned(RobotConfig::SEED)),
+        Just(planned(RobotConfig::SEED_ORIGINAL)),
+    ]
 }
 
 /// A motion input in [−1, 1], often exactly 0 (so stops happen).
@@ -537,6 +547,50 @@ proptest! {
         let mut draw = Draw(TestRng::from_seed(RngAlgorithm::XorShift, &seed));
         let steps: Vec<Step> = (0..STEPS_PER_SEQUENCE).map(|_| draw.step()).collect();
         check_sequence(config, start_home, &steps)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(cases(200))]
+
+    /// Under the planner, any sequence of walking commands (every direction and turn, any
+    /// speed input, every named gait, stance 0.75 and 0.8, a new command every 0.5–3 s) keeps
+    /// every joint within the planned fraction of its servo's no-load speed, tick to tick.
+    #[test]
+    fn the_planner_keeps_every_joint_within_its_speed_limit(
+        stance in prop::sample::select(vec![0.75f32, 0.8]),
+        commands in prop::collection::vec(
+            (motion_input(), motion_input(), motion_input(), 0.0f32..=MAX_SPEED, any_gait(), 50usize..300),
+            1..6,
+        ),
+    ) {
+        let mut config = RobotConfig::PLANNED;
+        config.gait.stance_fraction = stance;
+        let mut body = Body::new(config).unwrap();
+        let dt = 0.01;
+        let mut last = body.tick(dt, &Command::STAND);
+        for (forward, left, turn, speed_mps, gait, ticks) in commands {
+            let mut command = Command::walk(forward, turn);
+            command.steering.left = left;
+            command.steering.speed_mps = speed_mps;
+            command.gait = gait;
+            for _ in 0..ticks {
+                let out = body.tick(dt, &command);
+                for leg in LegId::ALL {
+                    for joint in Joint::ALL {
+                        let kind = config.servo(leg, joint).kind;
+                        let limit = config.limits.servo_speed_fraction * config.limits.no_load_rad_s(kind);
+                        let speed = (out.joint(leg, joint).angle_rad - last.joint(leg, joint).angle_rad).abs() / dt;
+                        prop_assert!(
+                            speed <= limit * 1.02,
+                            "{:?} {:?} at {:.2} rad/s, limit {:.2} ({:?}, tick {})",
+                            leg, joint, speed, limit, out.state, out.tick
+                        );
+                    }
+                }
+                last = out;
+            }
+        }
     }
 }
 

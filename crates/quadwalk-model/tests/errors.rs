@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{TOML_NAME, URDF_NAME, check, line_of, replace_after, toml_error, urdf_error};
+use common::{TOML_NAME, URDF_NAME, check, line_of, load, replace_after, toml_error, urdf_error};
 use quadwalk_core::CalibrationError;
 use quadwalk_model::{DEFAULT_CALIBRATION as TOML, DEFAULT_URDF as URDF, ErrorKind, Robot};
 
@@ -465,6 +465,35 @@ fn config_errors_point_at_their_key() {
     let line = line_of(TOML, "[stand]", "height_m");
     let bad = replace_after(TOML, "[stand]", "height_m = 0.17", "height_m = 0.5");
     check(&toml_error(&bad), TOML_NAME, Some(line), "StandHeight");
+}
+
+#[test]
+fn the_gait_timing_and_the_limits_are_named_with_their_line() {
+    let line = line_of(TOML, "[gait]", "timing");
+    let bad = replace_after(TOML, "[gait]", "timing = \"seed\"", "timing = \"fast\"");
+    check(
+        &toml_error(&bad),
+        TOML_NAME,
+        Some(line),
+        "gait.timing must be \"seed\" or \"servo\", not \"fast\"",
+    );
+    let line = line_of(TOML, "[limits]", "");
+    let bad = replace_after(
+        TOML,
+        "[limits]",
+        "servo_speed_fraction = 0.7",
+        "servo_speed_fraction = 1.5",
+    );
+    check(
+        &toml_error(&bad),
+        TOML_NAME,
+        Some(line),
+        "Limits is out of range",
+    );
+    let planned = replace_after(TOML, "[gait]", "timing = \"seed\"", "timing = \"servo\"");
+    let robot = load(URDF, &planned).unwrap();
+    assert_eq!(robot.config.gait.timing, quadwalk_core::GaitTiming::Servo);
+    assert_eq!(robot.config.limits, quadwalk_core::MotionLimits::DEFAULT);
 }
 
 #[test]
