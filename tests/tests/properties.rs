@@ -63,6 +63,11 @@ fn any_config() -> impl Strategy<Value = RobotConfig> {
     ]
 }
 
+/// The seed robot under the seed's timing, with quadwalk's defaults or as the seed ran it.
+fn seed_timed_config() -> impl Strategy<Value = RobotConfig> {
+    prop_oneof![Just(RobotConfig::SEED), Just(RobotConfig::SEED_ORIGINAL)]
+}
+
 /// A motion input in [−1, 1], often exactly 0 (so stops happen).
 fn motion_input() -> impl Strategy<Value = f32> {
     prop_oneof![1 => Just(0.0f32), 3 => -1.0f32..=1.0]
@@ -551,7 +556,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(cases(200))]
+    #![proptest_config(cases(1000))]
 
     /// Under the planner, any sequence of walking commands (every direction and turn, any
     /// speed input, every named gait, stance 0.75 and 0.8, a new command every 0.5–3 s) keeps
@@ -719,10 +724,10 @@ proptest! {
 
     /// While walking, each leg's phase is the global phase plus the gait's offset, a foot is in
     /// stance exactly while its phase ≤ the stance fraction, and the phase advances by
-    /// dt / (stride / speed).
+    /// dt / (stride / speed): the seed's timing (the planner's chooses its own cycle).
     #[test]
     fn leg_phases_follow_the_gait_table_and_the_cadence(
-        config in any_config(),
+        config in seed_timed_config(),
         gait in any_gait(),
         (forward, left) in straight_inputs(),
         turn in -1.0f32..=1.0,

@@ -655,8 +655,8 @@ pub fn tick_from_record(
         world_from_footprint: Isometry3::identity(),
         ground_speed_mps: bs.ground_speed,
         yaw_rate_rps: 0.0,
-        // Not in the log (version 4): a replay never shows the speed as capped.
-        speed_limited: false,
+        // False in logs of before version 5, which never capped the speed.
+        speed_limited: bs.speed_limited,
         // Absent in logs of before version 4: open loop, no levelling.
         measurement: bs.attitude.map(|a| Measurement {
             roll_rad: a.roll,

@@ -456,7 +456,7 @@ fn the_viewer_serves_a_headless_run_to_foxglove_as_it_goes() {
     assert_eq!(last.transforms[0].parent_frame_id, "world");
     assert_eq!(last.transforms[0].child_frame_id, "base_link");
     // The body walked forward, in Foxglove as in the log.
-    assert!(last.transforms[0].translation.as_ref().unwrap().x > 0.1);
+    assert!(last.transforms[0].translation.as_ref().unwrap().x > 0.005);
 }
 
 #[test]

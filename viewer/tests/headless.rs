@@ -82,11 +82,12 @@ fn a_script_run_logs_one_joint_commands_message_per_tick() {
         })
         .collect();
     assert_eq!(ticks, (1..=300).collect::<Vec<_>>());
-    // Two script entries, two commands; the body walked forward.
+    // Two script entries, two commands; the body walked forward (at the planned walk's
+    // 0.016 m/s, after the shift before the first step).
     assert_eq!(log.commands().count(), 2);
     let last = log.ticks().last().unwrap().unwrap();
     let position = last.body_state.pose.unwrap().position.unwrap();
-    assert!(position.x > 0.05, "{position:?}");
+    assert!(position.x > 0.015, "{position:?}");
     // Simulated time: tick k at k / rate seconds.
     assert_eq!(last.time_ns, 3_000_000_000);
 }
@@ -253,7 +254,7 @@ fn a_fall_fails_the_run_only_with_fail_on_fall() {
     let script = write(
         dir.path(),
         "cliff.toml",
-        "duration = 2.0\n[[command]]\nt = 0.0\nsteer = { speed = 0.3, forward = 1.0 }\n\
+        "duration = 8.0\n[[command]]\nt = 0.0\nsteer = { speed = 0.3, forward = 1.0 }\n\
          [world]\nstep = { height = -0.2, start = 0.15 }\n",
     );
     let mcap = dir.path().join("cliff.mcap").display().to_string();

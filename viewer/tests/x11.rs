@@ -346,7 +346,8 @@ fn check_walked_forward(log: &LogReader) {
     let x = |t: &TickRecord| t.body_state.pose.unwrap().position.unwrap().x;
     let x0 = x(&ticks[0]);
     let x1 = x(&ticks[ticks.len() - 1]);
-    assert!(x1 - x0 > 0.05, "the body moved forward: {x0} -> {x1}");
+    // The planned walk's top speed is 0.016 m/s (the core README's "Planner").
+    assert!(x1 - x0 > 0.01, "the body moved forward: {x0} -> {x1}");
     for pair in ticks.windows(2) {
         assert_eq!(pair[1].joint_commands.tick, pair[0].joint_commands.tick + 1);
     }
@@ -384,7 +385,7 @@ fn on_the_physics_keys_walk_and_push_the_true_robot_and_the_log_holds_what_it_di
     let position = |s: &quadwalk_log::proto::PhysicsState| s.pose.unwrap().position.unwrap();
     let (first, last) = (position(&states[0]), position(&states[states.len() - 1]));
     assert!(
-        last.x - first.x > 0.05,
+        last.x - first.x > 0.01,
         "the true body walked: {first:?} -> {last:?}"
     );
     // P: the body was pushed to its left (+y) at 0.36 m/s or so.
@@ -417,13 +418,14 @@ fn keys_steer_the_virtual_robot_and_the_log_shows_what_the_robot_did() {
     );
     check_walked_forward(&log);
     // The robot walked (its own odometry, which the log holds) and stood again after Esc
-    // (the window sends a stand command as it closes; the last steps take under a second).
-    std::thread::sleep(Duration::from_millis(1500));
+    // (the window sends a stand command as it closes; the last steps take up to a cycle of the
+    // planned walk, 3.2 s).
+    std::thread::sleep(Duration::from_millis(4000));
     let status = live.robot.stop().unwrap();
     assert_eq!(status.rejected_frames, 0);
     assert_eq!(status.tick.state, quadwalk_core::BodyState::Standing);
     let x = status.tick.world_from_body.translation.vector.x;
-    assert!(x > 0.05, "the robot moved {x} m");
+    assert!(x > 0.01, "the robot moved {x} m");
 }
 
 #[test]

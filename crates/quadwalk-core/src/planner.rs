@@ -18,10 +18,12 @@
 //! swing ([`swing_point`]) covers that in `σ·T` with the quintic time law, peaking at
 //! `c_h = 15/8` times the mean, while the body moves at `u`: the swing foot's horizontal speed
 //! relative to the body is at most `h_v = u·(c_h/σ + 1)`. Its lift `h·(4τ(1−τ))²` peaks at
-//! `c_z·h/(σT)` vertically, `c_z = 16/(3√3)`. Requiring `K·(√(h_v² + v_z²) + v_b) ≤ f` gives
+//! `c_z·h/(σT)` vertically, `c_z = 16/(3√3)`. Requiring `K·(√(h_v² + v_z²) + v_b) ≤ 0.85·f`
+//! (the rest is headroom for what the law leaves out: a steering change moving the touchdown
+//! point, a turn's curvature) gives
 //!
 //! ```text
-//! σ·T ≥ c_z·h / √((f/K − v_b)² − h_v²)        (feasible while h_v < f/K − v_b)
+//! σ·T ≥ c_z·h / √((0.85·f/K − v_b)² − h_v²)        (feasible while h_v < 0.85·f/K − v_b)
 //! ```
 //!
 //! the swing's shortest duration at speed `u`. The cycle is that over `σ`, and no shorter than
@@ -45,6 +47,9 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 const C_H: f32 = 1.875;
 /// The lift's peak rate: the largest `|d/dτ (4τ(1−τ))²|`, `16/(3√3)`.
 const C_Z: f32 = 3.079_201_4;
+/// The share of the joints' speed budget the timing law plans with: the rest is headroom for
+/// what it does not model (a steering change moving the touchdown point, a turn's curvature).
+const PLANNED_SHARE: f32 = 0.85;
 /// Angle step of the Jacobian's central differences, rad.
 const JACOBIAN_STEP_RAD: f32 = 1e-3;
 /// The shortest four-foot phase, as a fraction of the cycle, between two swings of a gait with
@@ -116,7 +121,7 @@ impl Planner {
         } else {
             0.0
         };
-        let avail = self.fraction / self.joint_per_foot_speed.max(1e-6) - body;
+        let avail = PLANNED_SHARE * self.fraction / self.joint_per_foot_speed.max(1e-6) - body;
         let h_v = u_mps * (C_H / swing + 1.0);
         let room = avail * avail - h_v * h_v;
         if !(avail > 0.0 && room > 0.0) {

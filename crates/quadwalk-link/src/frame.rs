@@ -21,10 +21,10 @@ use serde::de::DeserializeOwned;
 /// postcard encoding of [`crate::HostMessage`], [`crate::Report`] and every type they hold,
 /// the core's included) must change it; `tests/golden.rs` holds the encoding of known messages
 /// so such a change cannot slip through.
-pub const VERSION: u8 = 4;
+pub const VERSION: u8 = 5;
 
 /// The longest packet (version, message and CRC, before COBS) either side sends or accepts,
-/// bytes. The largest message, [`crate::Report::Telemetry`], takes at most 823 (every integer
+/// bytes. The largest message, [`crate::Report::Telemetry`], takes at most 824 (every integer
 /// at its widest, an IMU sample and a measurement; about 780 in practice).
 pub const MAX_PACKET: usize = 1024;
 

@@ -59,9 +59,9 @@ fn pinned_crc<M: Serialize + DeserializeOwned + PartialEq + Debug>(
 }
 
 #[test]
-fn the_version_is_4() {
+fn the_version_is_5() {
     // Bumping VERSION changes every frame below: update them together.
-    assert_eq!(VERSION, 4);
+    assert_eq!(VERSION, 5);
 }
 
 #[test]
@@ -75,7 +75,7 @@ fn ping() {
     // 03 COBS: the next zero is 3 bytes on | 04 VERSION | 01 seq 1 | (00) Request::Ping |
     // 08 COBS: no zero in the next 7 bytes | c0 84 3d host_time_us 1 000 000 (varint) |
     // 1b 4d 1b 81: the CRC-32 of 04 01 00 c0 84 3d | 00 delimiter.
-    pinned(&ping, "03040108c0843d1b4d1b8100");
+    pinned(&ping, "03050108c0843dbe9e474a00");
 }
 
 #[test]
@@ -90,8 +90,8 @@ fn stand_at_a_step() {
     pinned(
         &stand,
         concat!(
-            "0504ac0201010101010101010101010101010101010101010101010101010101",
-            "010101010101010109cdcc4c3e0ad7233e01038040010801f403c33e99ae00",
+            "0505ac0201010101010101010101010101010101010101010101010101010101",
+            "010101010101010109cdcc4c3e0ad7233e01038040010801f403a7ec33b600",
         ),
     );
 }
@@ -116,9 +116,9 @@ fn a_custom_gait_now() {
     pinned(
         &custom,
         concat!(
-            "040402010101023f01010101010380be01010101010101010101010101010101",
+            "040502010101023f01010101010380be01010101010101010101010101010101",
             "0101010101010109cdcc4c3e0ad7233e0104804006010101010101023f010380",
-            "3e0103403f0105605b047500",
+            "3e0103403f01050b63622c00",
         ),
     );
 }
@@ -130,7 +130,7 @@ fn ack() {
             seq: 300,
             step: 500,
         },
-        "020409ac02f40365e4b3c700",
+        "020509ac02f403c037ef0c00",
     );
 }
 
@@ -142,7 +142,7 @@ fn rejected_steering() {
             Input::Speed,
         ))),
     };
-    pinned(&rejected, "0404010401070109ed07383700");
+    pinned(&rejected, "0405010401070109590c4f9100");
 }
 
 #[test]
@@ -154,7 +154,7 @@ fn fault_event() {
             cause: BusError::StuckBus,
         }),
     };
-    pinned(&event, "0d0403f0a20404010391418cc700");
+    pinned(&event, "0d0503f0a2040401030f41260b00");
 }
 
 #[test]
@@ -163,7 +163,7 @@ fn boot_event_after_a_watchdog_reset() {
         step: 1,
         event: Event::Boot(ResetReason::Watchdog),
     };
-    pinned(&event, "0a04030107015532931800");
+    pinned(&event, "0a0503010701e51bf32500");
 }
 
 /// A tick whose every field holds its own value, exactly representable, so the frame shows
@@ -270,7 +270,7 @@ fn synthetic_telemetry() {
         imu_status: ImuStatus::Ok,
         tick: synthetic_tick(),
     });
-    pinned_crc(&telemetry, 770, 0xe2a6_2ec9);
+    pinned_crc(&telemetry, 771, 0xbcf6_4987);
 }
 
 /// Telemetry of the seed robot after 1.5 s of trotting forward and turning (150 ticks of
@@ -305,5 +305,5 @@ fn telemetry_of_a_walking_body() {
         imu_status: ImuStatus::Absent,
         tick,
     });
-    pinned_crc(&telemetry, 727, 0x7d6d_ef4d);
+    pinned_crc(&telemetry, 728, 0x66ae_3a54);
 }

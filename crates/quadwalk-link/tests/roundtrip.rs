@@ -417,7 +417,7 @@ fn the_largest_telemetry_frame_fits_with_margin() {
     assert!(worst_frame <= MAX_FRAME);
     // As `MAX_PACKET`'s docs in frame.rs say.
     assert_eq!(
-        packet_len, 823,
+        packet_len, 824,
         "the longest telemetry packet changed: update MAX_PACKET's docs"
     );
 }

@@ -13,7 +13,7 @@ use std::borrow::Cow;
 /// The version of the log's contract: the channels and the `.proto` messages. It moves with
 /// every change of a message (the test `the_schemas_are_those_of_this_log_version` holds the
 /// descriptors' fingerprint of each version) and is written into every log's metadata.
-pub const LOG_VERSION: u32 = 4;
+pub const LOG_VERSION: u32 = 5;
 
 /// `message_encoding` of the protobuf channels.
 pub const MESSAGE_ENCODING: &str = "protobuf";
@@ -252,10 +252,11 @@ mod tests {
     /// that changes without [`LOG_VERSION`] moving fails this test. When you change a
     /// `.proto` file, move `LOG_VERSION`, add its fingerprint here and say in the crate
     /// README what changed; keep the earlier lines, they are the history of the contract.
-    const FINGERPRINTS: [(u32, u64); 3] = [
+    const FINGERPRINTS: [(u32, u64); 4] = [
         (2, 0xc15d_3d3a_cd74_d615),
         (3, 0xf6bb_d8d4_edff_94d8),
         (4, 0xe81c_08ea_3412_4e6c),
+        (5, 0x9e33_0305_d348_eb8a),
     ];
 
     fn fnv1a(bytes: &[u8]) -> u64 {

@@ -151,6 +151,7 @@ impl TickMessages {
             y: quantize(out.compensation_m.y),
         });
         msg.ground_speed = quantize(out.ground_speed_mps);
+        msg.speed_limited = out.speed_limited;
         msg.attitude = out.measurement.map(|m| proto::Attitude {
             roll: quantize(m.roll_rad),
             pitch: quantize(m.pitch_rad),

@@ -140,6 +140,7 @@ impl From<BodyState> for proto::BodyState {
             // Not in logs before version 4, as in a version 2 or 3 log read.
             attitude: None,
             levelling: None,
+            speed_limited: false,
         }
     }
 }

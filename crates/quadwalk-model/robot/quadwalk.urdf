@@ -501,21 +501,21 @@
     <parent link="base_link"/>
     <child link="lf_coax_link"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-1.4835298" upper="0.61086524" effort="1.96" velocity="5.2"/>
+    <limit lower="-1.4835298" upper="0.61086524" effort="2.1084297" velocity="6.544985"/>
   </joint>
   <joint name="lf_femur" type="revolute">
     <origin xyz="0 0.07 0" rpy="0 0 0"/>
     <parent link="lf_coax_link"/>
     <child link="lf_femur_link"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.6580628" upper="3.054326" effort="1.96" velocity="5.2"/>
+    <limit lower="-1.6580628" upper="3.054326" effort="2.1084297" velocity="6.544985"/>
   </joint>
   <joint name="lf_tibia" type="revolute">
     <origin xyz="0 0 -0.1065" rpy="0 0 0"/>
     <parent link="lf_femur_link"/>
     <child link="lf_tibia_link"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.1415927" upper="0.17453292" effort="3.43" velocity="5.2"/>
+    <limit lower="-3.1415927" upper="0.17453292" effort="3.4323275" velocity="8.0553665"/>
   </joint>
   <joint name="lf_foot_joint" type="fixed">
     <origin xyz="0 0 -0.136" rpy="0 0 0"/>
@@ -527,21 +527,21 @@
     <parent link="base_link"/>
     <child link="rf_coax_link"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.61086524" upper="1.4835298" effort="1.96" velocity="5.2"/>
+    <limit lower="-0.61086524" upper="1.4835298" effort="2.1084297" velocity="6.544985"/>
   </joint>
   <joint name="rf_femur" type="revolute">
     <origin xyz="0 -0.07 0" rpy="0 0 0"/>
     <parent link="rf_coax_link"/>
     <child link="rf_femur_link"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.6580628" upper="3.054326" effort="1.96" velocity="5.2"/>
+    <limit lower="-1.6580628" upper="3.054326" effort="2.1084297" velocity="6.544985"/>
   </joint>
   <joint name="rf_tibia" type="revolute">
     <origin xyz="0 0 -0.1065" rpy="0 0 0"/>
     <parent link="rf_femur_link"/>
     <child link="rf_tibia_link"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.1415927" upper="0.17453292" effort="3.43" velocity="5.2"/>
+    <limit lower="-3.1415927" upper="0.17453292" effort="3.4323275" velocity="8.0553665"/>
   </joint>
   <joint name="rf_foot_joint" type="fixed">
     <origin xyz="0 0 -0.136" rpy="0 0 0"/>
@@ -553,21 +553,21 @@
     <parent link="base_link"/>
     <child link="lr_coax_link"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-1.4835298" upper="0.61086524" effort="1.96" velocity="5.2"/>
+    <limit lower="-1.4835298" upper="0.61086524" effort="2.1084297" velocity="6.544985"/>
   </joint>
   <joint name="lr_femur" type="revolute">
     <origin xyz="0 0.07 0" rpy="0 0 0"/>
     <parent link="lr_coax_link"/>
     <child link="lr_femur_link"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.6580628" upper="3.054326" effort="1.96" velocity="5.2"/>
+    <limit lower="-1.6580628" upper="3.054326" effort="2.1084297" velocity="6.544985"/>
   </joint>
   <joint name="lr_tibia" type="revolute">
     <origin xyz="0 0 -0.1065" rpy="0 0 0"/>
     <parent link="lr_femur_link"/>
     <child link="lr_tibia_link"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.1415927" upper="0.17453292" effort="3.43" velocity="5.2"/>
+    <limit lower="-3.1415927" upper="0.17453292" effort="3.4323275" velocity="8.0553665"/>
   </joint>
   <joint name="lr_foot_joint" type="fixed">
     <origin xyz="0 0 -0.136" rpy="0 0 0"/>
@@ -579,21 +579,21 @@
     <parent link="base_link"/>
     <child link="rr_coax_link"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.61086524" upper="1.4835298" effort="1.96" velocity="5.2"/>
+    <limit lower="-0.61086524" upper="1.4835298" effort="2.1084297" velocity="6.544985"/>
   </joint>
   <joint name="rr_femur" type="revolute">
     <origin xyz="0 -0.07 0" rpy="0 0 0"/>
     <parent link="rr_coax_link"/>
     <child link="rr_femur_link"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.6580628" upper="3.054326" effort="1.96" velocity="5.2"/>
+    <limit lower="-1.6580628" upper="3.054326" effort="2.1084297" velocity="6.544985"/>
   </joint>
   <joint name="rr_tibia" type="revolute">
     <origin xyz="0 0 -0.1065" rpy="0 0 0"/>
     <parent link="rr_femur_link"/>
     <child link="rr_tibia_link"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.1415927" upper="0.17453292" effort="3.43" velocity="5.2"/>
+    <limit lower="-3.1415927" upper="0.17453292" effort="3.4323275" velocity="8.0553665"/>
   </joint>
   <joint name="rr_foot_joint" type="fixed">
     <origin xyz="0 0 -0.136" rpy="0 0 0"/>

@@ -308,7 +308,8 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<Calibration, ModelError> {
         set(&mut stand.front_x_m, s.front_x_m);
         set(&mut stand.rear_x_m, s.rear_x_m);
     }
-    let mut gait = seed.gait;
+    // Without a `timing`, the motion planned for the servos.
+    let mut gait = RobotConfig::PLANNED.gait;
     if let Some(g) = &parsed.gait {
         set(&mut gait.stride_m, g.stride_m);
         set(&mut gait.stance_fraction, g.stance_fraction);

@@ -69,8 +69,8 @@ pub use robot::{
 };
 pub use servo_model::{ARMATURE_KG_M2, KG_CM_NM, ServoModel, ServoModels};
 pub use urdf::{
-    BASE_LINK, GEOMETRY_TOLERANCE_M, MASS_TOLERANCE_KG, SERVO_VELOCITY_RAD_S, foot_joint_name,
-    joint_limits_rad, servo_effort_nm, to_urdf,
+    BASE_LINK, GEOMETRY_TOLERANCE_M, MASS_TOLERANCE_KG, foot_joint_name, joint_limits_rad,
+    servo_effort_nm, to_urdf,
 };
 
 /// The core's configuration type, re-exported for convenience.

@@ -138,13 +138,13 @@ impl Robot {
 
     /// The default robot, from the files embedded at compile time (see
     /// [`Robot::try_default_robot`]). This crate's tests prove that they parse and describe
-    /// [`RobotConfig::SEED`] with the mass budget of the README; were they ever broken, this
-    /// returns [`RobotConfig::SEED`] itself (the seed's masses) with the embedded texts rather
-    /// than failing.
+    /// [`RobotConfig::PLANNED`] with the mass budget of the README; were they ever broken, this
+    /// returns [`RobotConfig::PLANNED`] itself (the seed's masses) with the embedded texts
+    /// rather than failing.
     pub fn default_robot() -> Robot {
         Robot::try_default_robot().unwrap_or_else(|_| Robot {
             name: "quadwalk".to_owned(),
-            config: RobotConfig::SEED,
+            config: RobotConfig::PLANNED,
             urdf: DEFAULT_URDF.to_owned(),
             calibration: DEFAULT_CALIBRATION.to_owned(),
             servo_models: ServoModels::default(),

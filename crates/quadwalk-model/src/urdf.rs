@@ -22,16 +22,17 @@ pub const MASS_TOLERANCE_KG: f64 = 1e-6;
 /// Joint axes and origin rotations must match within this.
 const AXIS_TOLERANCE: f64 = 1e-9;
 
-/// Joint torque limit written for a servo type, N·m (20 kg·cm ≈ 1.96 N·m, 35 kg·cm ≈ 3.43 N·m).
+/// Joint torque limit written for a servo type, N·m: the class's datasheet stall torque
+/// ([`crate::ServoModel::SERVO_20KG`], [`crate::ServoModel::SERVO_35KG`]; 21.5 kg·cm ≈ 2.11
+/// N·m, 35 kg·cm ≈ 3.43 N·m). The joint's speed limit is its servo's no-load speed, the
+/// configuration's (`RobotConfig::limits`, from the robot files' servo models).
 pub fn servo_effort_nm(kind: ServoKind) -> f64 {
-    match kind {
-        ServoKind::Servo20Kg => 1.96,
-        ServoKind::Servo35Kg => 3.43,
-    }
+    let model = match kind {
+        ServoKind::Servo20Kg => crate::ServoModel::SERVO_20KG,
+        ServoKind::Servo35Kg => crate::ServoModel::SERVO_35KG,
+    };
+    wide(model.stall_torque_nm)
 }
-
-/// Joint speed limit written for every servo, rad/s (about 0.2 s per 60°).
-pub const SERVO_VELOCITY_RAD_S: f64 = 5.2;
 
 /// The name of the fixed joint between a leg's tibia and its foot, e.g. `lf_foot_joint`.
 pub fn foot_joint_name(leg: LegId) -> &'static str {
@@ -801,7 +802,7 @@ pub fn to_urdf(config: &RobotConfig, name: &str) -> Result<String, ModelError> {
                 lower: wide(lower),
                 upper: wide(upper),
                 effort: servo_effort_nm(servo.kind),
-                velocity: SERVO_VELOCITY_RAD_S,
+                velocity: wide(config.limits.no_load_rad_s(servo.kind)),
                 ..JointLimit::default()
             }
         };

@@ -470,17 +470,17 @@ fn config_errors_point_at_their_key() {
 #[test]
 fn the_gait_timing_and_the_limits_are_named_with_their_line() {
     let line = line_of(TOML, "[gait]", "timing");
-    let bad = replace_after(TOML, "[gait]", "timing = \"seed\"", "timing = \"fast\"");
+    let bad = replace_after(TOML, "[gait]", "timing = \"servo\"", "timing = \"fast\"");
     check(
         &toml_error(&bad),
         TOML_NAME,
         Some(line),
         "gait.timing must be \"seed\" or \"servo\", not \"fast\"",
     );
-    let line = line_of(TOML, "[limits]", "");
+    let line = line_of(TOML, "\n[limits]", "[limits]");
     let bad = replace_after(
         TOML,
-        "[limits]",
+        "\n[limits]",
         "servo_speed_fraction = 0.7",
         "servo_speed_fraction = 1.5",
     );
@@ -490,9 +490,13 @@ fn the_gait_timing_and_the_limits_are_named_with_their_line() {
         Some(line),
         "Limits is out of range",
     );
-    let planned = replace_after(TOML, "[gait]", "timing = \"seed\"", "timing = \"servo\"");
-    let robot = load(URDF, &planned).unwrap();
-    assert_eq!(robot.config.gait.timing, quadwalk_core::GaitTiming::Servo);
+    assert_eq!(
+        load(URDF, TOML).unwrap().config.gait.timing,
+        quadwalk_core::GaitTiming::Servo
+    );
+    let seed = replace_after(TOML, "[gait]", "timing = \"servo\"", "timing = \"seed\"");
+    let robot = load(URDF, &seed).unwrap();
+    assert_eq!(robot.config.gait.timing, quadwalk_core::GaitTiming::Seed);
     assert_eq!(robot.config.limits, quadwalk_core::MotionLimits::DEFAULT);
 }
 

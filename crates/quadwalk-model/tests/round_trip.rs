@@ -12,11 +12,12 @@ use quadwalk_model::{
     DEFAULT_CALIBRATION, DEFAULT_URDF, Robot, joint_limits_rad, to_calibration_toml, to_urdf,
 };
 
-/// The seed's configuration with the mass budget of the model's README: the body 630 g
-/// (frame, battery, electronics, the four coax servos), per leg coax 80 g (with the femur
-/// servo), femur 90 g (with the tibia servo), tibia 20 g; 1.39 kg in all.
+/// The seed's configuration with the motion planned for its servos ([`RobotConfig::PLANNED`])
+/// and the mass budget of the model's README: the body 630 g (frame, battery, electronics, the
+/// four coax servos), per leg coax 80 g (with the femur servo), femur 90 g (with the tibia
+/// servo), tibia 20 g; 1.39 kg in all.
 fn seed_with_the_mass_budget() -> RobotConfig {
-    let mut config = RobotConfig::SEED;
+    let mut config = RobotConfig::PLANNED;
     config.mass = MassModel {
         body_kg: 0.63,
         coax_kg: 0.08,
@@ -122,6 +123,7 @@ fn optional_sections_default_to_the_seed() {
     let robot = load(DEFAULT_URDF, &toml).unwrap();
     let mut original = RobotConfig::SEED_ORIGINAL;
     original.mass = seed_with_the_mass_budget().mass;
+    original.gait.timing = quadwalk_core::GaitTiming::Servo;
     assert_eq!(robot.config, original);
 }
 
@@ -141,12 +143,13 @@ fn urdf_limits_and_efforts_come_from_the_calibration() {
             assert!((j.limit.lower - f64::from(lo)).abs() < 1e-7);
             assert!((j.limit.upper - f64::from(hi)).abs() < 1e-7);
             assert!(j.limit.lower < j.limit.upper);
-            let effort = match servo.kind {
-                ServoKind::Servo20Kg => 1.96,
-                ServoKind::Servo35Kg => 3.43,
+            // The servo models' figures: the datasheet stall torque and no-load speed.
+            let model = match servo.kind {
+                ServoKind::Servo20Kg => quadwalk_model::ServoModel::SERVO_20KG,
+                ServoKind::Servo35Kg => quadwalk_model::ServoModel::SERVO_35KG,
             };
-            assert_eq!(j.limit.effort, effort);
-            assert!(j.limit.velocity > 5.0);
+            assert!((j.limit.effort - f64::from(model.stall_torque_nm)).abs() < 1e-6);
+            assert!((j.limit.velocity - f64::from(model.no_load_speed_rad_s)).abs() < 1e-6);
             // The joint's limits map back onto the servo's degree limits.
             let ends = [servo.degrees_from_angle(lo), servo.degrees_from_angle(hi)];
             let expected = match servo.direction {

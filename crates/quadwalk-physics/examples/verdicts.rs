@@ -1,11 +1,11 @@
 //! The physics' verdicts on the default robot: every steering direction, COM compensation on
 //! and off, every gait at two speeds, terrain, and the sensitivity to mass and servo.
 //!
-//! `cargo run --release -p quadwalk-physics --example verdicts [directions|compensation|gaits|terrain|sweep]…`
+//! `cargo run --release -p quadwalk-physics --example verdicts [directions|trot|seed|compensation|gaits|terrain|sweep]…`
 //! (all sections when none is named). Each line is one run's verdict.
 #![allow(clippy::print_stdout)]
 
-use quadwalk_core::{Command, Gait, RobotConfig};
+use quadwalk_core::{Command, Gait, GaitTiming, RobotConfig};
 use quadwalk_model::Robot;
 use quadwalk_physics::{
     DIRECTIONS, Feature, PhysicsParams, Terrain, Trial, Verdict, walking as walk,
@@ -48,6 +48,10 @@ fn with_mass(robot: &Robot, scale: Option<f32>) -> Result<Robot, String> {
         .map_err(|e| e.to_string())
 }
 
+/// Where the terrain's feature begins ahead of the body's origin, m: 6 cm ahead of the front
+/// feet, which the planned walk reaches after about 4 s.
+const TERRAIN_START_M: f32 = 0.2;
+
 fn line(name: &str, v: &Verdict) {
     println!("{name:<28} {v}");
 }
@@ -62,6 +66,20 @@ fn main() -> ExitCode {
             println!("## directions: walk gait, 0.2 m/s, COM compensation on, 30 s flat");
             for (name, d) in DIRECTIONS {
                 line(name, &judge(&robot, p, &walk(Gait::Walk, d, 0.2), 30.0)?);
+            }
+        }
+        if wants("trot") {
+            println!("## directions: trot, 0.2 m/s, 30 s flat");
+            for (name, d) in DIRECTIONS {
+                line(name, &judge(&robot, p, &walk(Gait::Trot, d, 0.2), 30.0)?);
+            }
+        }
+        if wants("seed") {
+            println!("## directions under the seed's timing: walk gait, 0.2 m/s, 30 s flat");
+            let mut seed = robot.clone();
+            seed.config.gait.timing = GaitTiming::Seed;
+            for (name, d) in DIRECTIONS {
+                line(name, &judge(&seed, p, &walk(Gait::Walk, d, 0.2), 30.0)?);
             }
         }
         if wants("compensation") {
@@ -90,7 +108,7 @@ fn main() -> ExitCode {
             }
         }
         if wants("terrain") {
-            println!("## terrain: walk gait forward 0.2 m/s, 15 s, feature 0.3 m ahead");
+            println!("## terrain: walk gait forward 0.2 m/s, 30 s, feature 0.2 m ahead");
             let cases = [
                 (
                     "slope +10°",
@@ -122,7 +140,7 @@ fn main() -> ExitCode {
                     terrain: Terrain {
                         feature,
                         direction_rad: 0.0,
-                        start_m: 0.3,
+                        start_m: TERRAIN_START_M,
                     },
                     ..p
                 };
@@ -132,7 +150,7 @@ fn main() -> ExitCode {
                         &robot,
                         params,
                         &walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2),
-                        15.0,
+                        30.0,
                     )?,
                 );
             }

@@ -153,7 +153,7 @@ fn walking_onto_a_25_degree_slope_is_a_fall() {
                 angle_rad: 25f32.to_radians(),
             },
             direction_rad: 0.0,
-            start_m: 0.25,
+            start_m: 0.2,
         },
         ..PhysicsParams::default()
     };
@@ -161,7 +161,7 @@ fn walking_onto_a_25_degree_slope_is_a_fall() {
     let walk = walking(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
     let limit = Robot::default_robot().config.balance.fall_tilt_rad;
     let (mut past_limit, mut fallen) = (None, None);
-    for k in 0..1000u32 {
+    for k in 0..3000u32 {
         let out = *t.tick(&walk);
         if past_limit.is_none() && t.state().tilt_rad() > limit {
             past_limit = Some(k);

@@ -6,7 +6,7 @@
 use quadwalk_core::{Command, Gait};
 use quadwalk_model::Robot;
 use quadwalk_physics::{
-    DIRECTIONS, FallReason, Feature, PhysicsParams, Terrain, Trial, Verdict, walking as walk,
+    DIRECTIONS, Feature, PhysicsParams, Terrain, Trial, Verdict, walking as walk,
 };
 
 fn judge(robot: &Robot, params: PhysicsParams, command: &Command, seconds: f64) -> Verdict {
@@ -17,11 +17,13 @@ fn forward() -> Command {
     walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2)
 }
 
-/// Every steering direction, 30 s on flat ground with COM compensation: the robot never falls.
-/// Where it goes is not where the core believes (the README's table and its causes): it is
-/// asserted coarsely, as the README states it.
+/// Every steering direction of the walk gait, 30 s on flat ground with COM compensation, the
+/// motion planned for the servos: upright, the true displacement within 15 % of the odometry's
+/// and within 10° of its direction, the heading change within 15 % of the odometry's (within
+/// 10° of it where it turns less than 0.1 rad), and the stance feet on the ground in at least
+/// 85 % of their samples (the README's table).
 #[test]
-fn every_direction_walks_30_s_without_falling() {
+fn every_direction_goes_where_it_is_steered() {
     let robot = Robot::default_robot();
     let verdicts: Vec<(&str, Verdict)> = std::thread::scope(|s| {
         let runs: Vec<_> = DIRECTIONS
@@ -45,33 +47,32 @@ fn every_direction_walks_30_s_without_falling() {
         eprintln!("{name:<10} {v}");
         assert!(v.upright(), "{name}: {v}");
         assert!((v.duration_s - 30.0).abs() < 0.02, "{name}: {v}");
-    }
-    let by = |n: &str| verdicts.iter().find(|(name, _)| *name == n).unwrap().1;
-    // Forward and back get somewhere along the odometry; sideways the robot gets nowhere.
-    assert!(
-        by("forward").distance_ratio().unwrap() > 0.5,
-        "{}",
-        by("forward")
-    );
-    assert!(by("back").distance_ratio().unwrap() > 0.5, "{}", by("back"));
-    for side in ["left", "right"] {
-        assert!(
-            by(side).distance_ratio().unwrap().abs() < 0.25,
-            "{}",
-            by(side)
-        );
-    }
-    // Turning, it turns at least half as much as the core believes.
-    for turn in ["turning", "in place"] {
-        assert!(by(turn).heading_ratio().unwrap() > 0.5, "{}", by(turn));
+        if v.odometry_distance_m() > 0.05 {
+            let ratio = v.distance_ratio().unwrap();
+            assert!((ratio - 1.0).abs() <= 0.15, "{name}: {v}");
+            assert!(
+                v.veer_rad().unwrap().abs() <= 10f32.to_radians(),
+                "{name}: {v}"
+            );
+        }
+        // Where the odometry turns by 0.1 rad or more (the verdict's threshold for a ratio).
+        match v.heading_ratio() {
+            Some(ratio) => assert!((ratio - 1.0).abs() <= 0.15, "{name}: {v}"),
+            None => assert!(
+                (v.heading_rad - v.odometry_heading_rad).abs() <= 10f32.to_radians(),
+                "{name}: {v}"
+            ),
+        }
+        assert!(v.contact.unwrap().stance_on >= 0.85, "{name}: {v}");
     }
 }
 
-/// The seed's unfinished COM compensation, at stance 0.75 and 0.8: nobody falls, and the worst
-/// tilt with compensation is *not* half of that without: it is larger (the compensation's shift
-/// kicks the body, see the README).
+/// The COM compensation at stance 0.75 and 0.8 (10 s forward): with it the walk goes where the
+/// odometry says (within 15 %) and rocks less on average (mean tilt under 0.7 of that without);
+/// without it the walk covers under 60 % of the odometry. The worst tilt is *not* halved: it is
+/// the first cycle's, where the feet start from their standing points (the README).
 #[test]
-fn com_compensation_does_not_halve_the_tilt_it_raises_it() {
+fn com_compensation_keeps_the_walk_on_its_odometry() {
     let robot = Robot::default_robot();
     for stance in [0.75, 0.8] {
         let with = |on: bool| {
@@ -83,8 +84,11 @@ fn com_compensation_does_not_halve_the_tilt_it_raises_it() {
         let (off, on) = (with(false), with(true));
         eprintln!("stance {stance}: off {off}\nstance {stance}: on  {on}");
         assert!(off.upright() && on.upright());
+        assert!((on.distance_ratio().unwrap() - 1.0).abs() <= 0.15, "{on}");
+        assert!(off.distance_ratio().unwrap() < 0.6, "{off}");
+        assert!(on.mean_tilt_rad < 0.7 * off.mean_tilt_rad, "{on} vs {off}");
         assert!(
-            on.worst_tilt_rad > 2.0 * off.worst_tilt_rad,
+            on.worst_tilt_rad > 0.5 * off.worst_tilt_rad,
             "{on} vs {off}"
         );
     }
@@ -114,16 +118,17 @@ fn on(feature: Feature) -> PhysicsParams {
         terrain: Terrain {
             feature,
             direction_rad: 0.0,
-            start_m: 0.3,
+            start_m: 0.2,
         },
         ..PhysicsParams::default()
     }
 }
 
-/// A 10° slope 0.3 m ahead, walked up and down for 15 s: the robot stays up on both, tilted by
-/// the slope. A 15 mm step up tips it over once its hind legs have climbed; a step down it takes.
+/// A 10° slope and a 15 mm step 0.2 m ahead, walked up and down for 30 s without the IMU: the
+/// robot stays up on all four, tilted by the slope; it climbs the slope at 60 % of the odometry
+/// or more, goes down it within 30 %, and crosses both steps at 85 % of the odometry or more.
 #[test]
-fn slopes_of_10_degrees_are_walked_a_15_mm_step_up_is_not() {
+fn slopes_of_10_degrees_and_steps_of_15_mm_are_walked() {
     let robot = Robot::default_robot();
     let slope = 10f32.to_radians();
     let cases = [
@@ -137,24 +142,26 @@ fn slopes_of_10_degrees_are_walked_a_15_mm_step_up_is_not() {
             .iter()
             .map(|f| {
                 let robot = &robot;
-                s.spawn(move || judge(robot, on(*f), &forward(), 15.0))
+                s.spawn(move || judge(robot, on(*f), &forward(), 30.0))
             })
             .collect();
         runs.into_iter().map(|r| r.join().unwrap()).collect()
     });
     for (f, v) in cases.iter().zip(&verdicts) {
         eprintln!("{f:?}: {v}");
+        assert!(v.upright(), "{f:?}: {v}");
     }
     let [up, down, step_up, step_down] = [verdicts[0], verdicts[1], verdicts[2], verdicts[3]];
     for v in [up, down] {
-        assert!(v.upright(), "{v}");
         // On the slope the body leans with it.
         assert!(v.mean_tilt_rad > 0.5 * slope, "{v}");
-        assert!(v.distance_m() > 1.0, "{v}");
     }
+    assert!(up.distance_ratio().unwrap() >= 0.6, "{up}");
     assert!(
-        matches!(step_up.fell, Some((_, FallReason::Tipped))),
-        "{step_up}"
+        (down.distance_ratio().unwrap() - 1.0).abs() <= 0.3,
+        "{down}"
     );
-    assert!(step_down.upright(), "{step_down}");
+    for v in [step_up, step_down] {
+        assert!(v.distance_ratio().unwrap() >= 0.85, "{v}");
+    }
 }

@@ -174,8 +174,14 @@ fn status(ui: &mut egui::Ui, info: &HudInfo<'_>) -> bool {
             ui,
             "speed",
             format!(
-                "{:.3} m/s  {:+.2} rad/s",
-                out.ground_speed_mps, out.yaw_rate_rps
+                "{:.3} m/s  {:+.2} rad/s{}",
+                out.ground_speed_mps,
+                out.yaw_rate_rps,
+                if out.speed_limited {
+                    "  (limited: the servos' top speed)"
+                } else {
+                    ""
+                }
             ),
         );
         let p = out.world_from_body.translation.vector;
