@@ -129,6 +129,7 @@ for variant in $cpus; do
     if cmp -s "$work/host.summary" "$work/$variant.summary"; then
         echo "PASS  host stream_hash=$host_hash  M7($variant) stream_hash=$m7_hash  ticks=$ticks"
         echo "      IMU run: host imu_stream_hash=$host_imu_hash  M7($variant) imu_stream_hash=$(sed -n 's/^imu_stream_hash=//p' "$work/$variant.summary")"
+        echo "      the planner's runs: host planned_stream_hash=$(sed -n 's/^planned_stream_hash=//p' "$work/host.summary") planned_imu_stream_hash=$(sed -n 's/^planned_imu_stream_hash=//p' "$work/host.summary"), equal on the M7"
     else
         echo "FAIL  host stream_hash=$host_hash  M7($variant) stream_hash=${m7_hash:-none}"
         diff "$work/host.summary" "$work/$variant.summary" | sed 's/^/    /' || true
@@ -140,11 +141,15 @@ for variant in $cpus; do
     [ -n "$calib" ] || die "the M7 output names no calibration_runs"
     imu_ticks="$(sed -n 's/^imu_ticks=//p' "$work/$variant.summary")"
     [ -n "$imu_ticks" ] || die "the M7 output has no IMU run (imu_ticks)"
+    planned_ticks="$(sed -n 's/^planned_ticks=//p' "$work/$variant.summary")"
+    planned_imu_ticks="$(sed -n 's/^planned_imu_ticks=//p' "$work/$variant.summary")"
+    [ -n "$planned_ticks" ] && [ -n "$planned_imu_ticks" ] ||
+        die "the M7 output has no planner's runs (planned_ticks, planned_imu_ticks)"
     fuse_runs="$(sed -n 's/^# fuse_runs=//p' "$work/$variant.txt")"
     [ -n "$fuse_runs" ] || die "the M7 output names no fuse_runs"
     lines="$(wc -l <"$counts")"
-    [ "$lines" -eq $((calib + ticks + imu_ticks + fuse_runs)) ] ||
-        die "instruction counts: $lines regions, expected $calib calibration + $ticks + $imu_ticks ticks + $fuse_runs filter steps"
+    [ "$lines" -eq $((calib + ticks + imu_ticks + planned_ticks + planned_imu_ticks + fuse_runs)) ] ||
+        die "instruction counts: $lines regions, expected $calib calibration + $ticks + $imu_ticks + $planned_ticks + $planned_imu_ticks ticks + $fuse_runs filter steps"
     overhead="$(head -n "$calib" "$counts" | sort -u)"
     [ "$(echo "$overhead" | wc -l)" -eq 1 ] || die "calibration regions differ: $overhead"
     slice() { # FIRST COUNT -> "index instructions" lines of regions FIRST+1 … FIRST+COUNT
@@ -152,12 +157,18 @@ for variant in $cpus; do
     }
     slice "$calib" "$ticks" >"$work/$variant.per_tick"
     slice $((calib + ticks)) "$imu_ticks" >"$work/$variant.imu.per_tick"
-    slice $((calib + ticks + imu_ticks)) "$fuse_runs" >"$work/$variant.fuse.per_step"
-    for run in open-loop imu fuse; do
+    slice $((calib + ticks + imu_ticks)) "$planned_ticks" >"$work/$variant.planned.per_tick"
+    slice $((calib + ticks + imu_ticks + planned_ticks)) "$planned_imu_ticks" >"$work/$variant.planned-imu.per_tick"
+    slice $((calib + ticks + imu_ticks + planned_ticks + planned_imu_ticks)) "$fuse_runs" >"$work/$variant.fuse.per_step"
+    for run in open-loop imu planned planned-imu fuse; do
         per_tick="$work/$variant.per_tick"
         what="Body::tick, $run run"
         unit=tick
         [ "$run" = imu ] && per_tick="$work/$variant.imu.per_tick"
+        [ "$run" = planned ] && per_tick="$work/$variant.planned.per_tick" &&
+            what="Body::tick, the planner's open-loop run"
+        [ "$run" = planned-imu ] && per_tick="$work/$variant.planned-imu.per_tick" &&
+            what="Body::tick, the planner's IMU run"
         if [ "$run" = fuse ]; then
             per_tick="$work/$variant.fuse.per_step"
             what="Attitude::fuse, on the IMU run's readings"
@@ -177,6 +188,7 @@ for variant in $cpus; do
     done
     worst() { sort -n -k2,2 "$1" | tail -n 1 | cut -d' ' -f2; }
     echo "      a tick with IMU input, worst case (the worst Body::tick of the IMU run + the worst Attitude::fuse): $(($(worst "$work/$variant.imu.per_tick") + $(worst "$work/$variant.fuse.per_step")))"
+    echo "      ... under the planner (the default robot's timing): $(($(worst "$work/$variant.planned-imu.per_tick") + $(worst "$work/$variant.fuse.per_step")))"
 done
 # The control task's stack: the `stack` binary of harness/m7 (built above with the firmware's
 # flags) paints the stack, runs the robot application's control step through every path and

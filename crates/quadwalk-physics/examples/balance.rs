@@ -114,42 +114,44 @@ fn falls(robot: &Robot) -> Result<(), String> {
         "large push, standing: {}",
         pushed(robot, &Command::STAND, 4.0, true)?
     );
-    println!("# walking from flat ground onto a 25° slope (0.25 m ahead), 10 s");
-    for feedback in [false, true] {
-        let params = PhysicsParams {
-            terrain: Terrain {
-                feature: Feature::Slope {
-                    angle_rad: 25f32.to_radians(),
+    println!("# walking from flat ground onto a 25° and a 40° slope (0.2 m ahead), 30 s");
+    for deg in [25.0f32, 40.0] {
+        for feedback in [false, true] {
+            let params = PhysicsParams {
+                terrain: Terrain {
+                    feature: Feature::Slope {
+                        angle_rad: deg.to_radians(),
+                    },
+                    direction_rad: 0.0,
+                    start_m: 0.2,
                 },
-                direction_rad: 0.0,
-                start_m: 0.25,
-            },
-            ..PhysicsParams::default()
-        };
-        let mut t = trial(robot, params, feedback)?;
-        let walk = walking(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
-        let mut fallen_at = None;
-        let mut at_fall = t.state().position_m;
-        for k in 1..=1000 {
-            if t.tick(&walk).state == BodyState::Fallen && fallen_at.is_none() {
-                fallen_at = Some(k as f32 * 0.01);
-                at_fall = t.state().position_m;
+                ..PhysicsParams::default()
+            };
+            let mut t = trial(robot, params, feedback)?;
+            let walk = walking(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
+            let mut fallen_at = None;
+            let mut at_fall = t.state().position_m;
+            for k in 1..=3000 {
+                if t.tick(&walk).state == BodyState::Fallen && fallen_at.is_none() {
+                    fallen_at = Some(k as f32 * 0.01);
+                    at_fall = t.state().position_m;
+                }
             }
+            let end = t.state().position_m;
+            let moved_after = if fallen_at.is_some() {
+                ((end[0] - at_fall[0]).powi(2) + (end[1] - at_fall[1]).powi(2)).sqrt()
+            } else {
+                0.0
+            };
+            println!(
+                "{deg}° ahead, feedback {:3}: core state {:?}, fall event at {:?} s, moved {:.2} m after it; {}",
+                if feedback { "on" } else { "off" },
+                t.last().state,
+                fallen_at,
+                moved_after,
+                t.verdict(),
+            );
         }
-        let end = t.state().position_m;
-        let moved_after = if fallen_at.is_some() {
-            ((end[0] - at_fall[0]).powi(2) + (end[1] - at_fall[1]).powi(2)).sqrt()
-        } else {
-            0.0
-        };
-        println!(
-            "25° ahead, feedback {:3}: core state {:?}, fall event at {:?} s, moved {:.2} m after it; {}",
-            if feedback { "on" } else { "off" },
-            t.last().state,
-            fallen_at,
-            moved_after,
-            t.verdict(),
-        );
     }
     Ok(())
 }

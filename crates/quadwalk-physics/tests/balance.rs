@@ -143,14 +143,15 @@ fn a_fall_is_reported_within_0_3_s_and_the_robot_crouches_and_stops() {
     }
 }
 
-/// Walking from flat ground onto a 25° slope, beyond the 23° fall tilt: the fall is reported
-/// within 0.3 s of the true body passing 23° (or before), and the walk stops there.
+/// Walking from flat ground onto a 40° slope: the fall is reported within 0.3 s of the true body
+/// passing the 23° fall tilt (or before), and the walk stops there. (The planned walk climbs a
+/// 25° slope, levelled by the posture's 11.5° and tilted by the rest: `balance falls`.)
 #[test]
-fn walking_onto_a_25_degree_slope_is_a_fall() {
+fn walking_onto_a_40_degree_slope_is_a_fall() {
     let params = PhysicsParams {
         terrain: quadwalk_physics::Terrain {
             feature: quadwalk_physics::Feature::Slope {
-                angle_rad: 25f32.to_radians(),
+                angle_rad: 40f32.to_radians(),
             },
             direction_rad: 0.0,
             start_m: 0.2,
@@ -171,7 +172,7 @@ fn walking_onto_a_25_degree_slope_is_a_fall() {
             break;
         }
     }
-    let fallen = fallen.expect("no fall reported walking onto 25°");
+    let fallen = fallen.expect("no fall reported walking onto 40°");
     eprintln!("true tilt past {limit} rad at tick {past_limit:?}, fall reported at tick {fallen}");
     if let Some(past) = past_limit {
         assert!(

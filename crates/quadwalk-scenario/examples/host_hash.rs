@@ -1,7 +1,8 @@
 //! Runs the scenario on the host, open loop and then with the scripted IMU
-//! ([`quadwalk_scenario::run_imu`]), and prints both [`quadwalk_scenario::Summary`]s, the same
-//! lines the M7 harness prints (`harness/run.sh` compares them). `--timeline` and `--trace`
-//! cover the open-loop run only.
+//! ([`quadwalk_scenario::run_imu`]), on the seed's timing (`RobotConfig::SEED`) and then on the
+//! planner's (`RobotConfig::PLANNED`, the default robot's), and prints the four
+//! [`quadwalk_scenario::Summary`]s, the same lines the M7 harness prints (`harness/run.sh`
+//! compares them). `--timeline` and `--trace` cover the seed's open-loop run only.
 //!
 //! `cargo run -p quadwalk-scenario --example host_hash [-- --timeline | --trace]`:
 //! `--timeline` also prints every change of state or gait and every rejected command;
@@ -22,6 +23,13 @@ fn main() -> ExitCode {
         }
     };
     let mut imu_body = body.clone();
+    let planned_body = match Body::new(RobotConfig::PLANNED) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("planned config rejected: {e:?}");
+            return ExitCode::FAILURE;
+        }
+    };
     let rate = quadwalk_scenario::DEFAULT_RATE_HZ;
     let mut last = None;
     let mut last_error = None;
@@ -47,10 +55,17 @@ fn main() -> ExitCode {
     });
     let imu = summary
         .and_then(|s| quadwalk_scenario::run_imu(&mut imu_body, rate, |_, _| {}).map(|i| (s, i)));
-    match imu {
-        Ok((s, i)) => {
+    let planned = imu.and_then(|runs| {
+        let p = quadwalk_scenario::run(&mut planned_body.clone(), rate, |_, _| {})?;
+        let pi = quadwalk_scenario::run_imu(&mut planned_body.clone(), rate, |_, _| {})?;
+        Ok((runs, p, pi))
+    });
+    match planned {
+        Ok(((s, i), p, pi)) => {
             println!("{s}");
             println!("{i}");
+            println!("{p}");
+            println!("{pi}");
             ExitCode::SUCCESS
         }
         Err(e) => {

@@ -423,6 +423,9 @@ pub fn hash_balance(h: &mut Fnv1a64, out: &TickOutput) {
 pub struct Summary {
     /// The IMU run ([`run_imu`]): its lines start with `imu_`.
     pub imu: bool,
+    /// The body ran the motion planner ([`quadwalk_core::GaitTiming::Servo`]): its lines start
+    /// with `planned_` (before any `imu_`).
+    pub planned: bool,
     /// The control rate, ticks per second.
     pub rate_hz: u32,
     /// Ticks run.
@@ -445,7 +448,7 @@ impl core::fmt::Display for Summary {
     /// The line-oriented report both the host and the M7 harness print (and `harness/run.sh`
     /// compares): `key=value` lines.
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        let p = if self.imu { "imu_" } else { "" };
+        let p = Prefix(self.planned, self.imu);
         writeln!(f, "{p}rate_hz={}", self.rate_hz)?;
         writeln!(f, "{p}ticks={}", self.ticks)?;
         writeln!(f, "{p}stream_hash={:016x}", self.stream_hash)?;
@@ -456,6 +459,22 @@ impl core::fmt::Display for Summary {
         writeln!(f, "{p}rejected={}", self.rejected)?;
         writeln!(f, "{p}unreachable={}", self.unreachable)?;
         write!(f, "{p}clamped={}", self.clamped)
+    }
+}
+
+/// The key prefix of a [`Summary`]'s lines: `planned_` for the planner's runs, then `imu_` for
+/// the IMU runs.
+struct Prefix(bool, bool);
+
+impl core::fmt::Display for Prefix {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        if self.0 {
+            f.write_str("planned_")?;
+        }
+        if self.1 {
+            f.write_str("imu_")?;
+        }
+        Ok(())
     }
 }
 
@@ -526,6 +545,7 @@ where
     let mut detail = Fnv1a64::new();
     let mut summary = Summary {
         imu,
+        planned: body.config().gait.timing == quadwalk_core::GaitTiming::Servo,
         rate_hz,
         ticks: 0,
         stream_hash: 0,

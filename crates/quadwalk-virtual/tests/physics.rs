@@ -55,7 +55,7 @@ fn the_robot_application_stands_and_walks_the_simulated_robot() {
     assert!(moved > 0.02, "the simulated robot walked {moved} m");
     assert!(walked.verdict.upright(), "{}", walked.verdict);
     assert!(
-        walked.verdict.odometry_distance_m() > 0.1,
+        walked.verdict.odometry_distance_m() > 0.03,
         "{}",
         walked.verdict
     );

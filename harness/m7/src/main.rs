@@ -106,25 +106,51 @@ fn main() -> ! {
     for _ in 0..CALIBRATION_RUNS {
         measured_nothing();
     }
-    let status = match Body::new(RobotConfig::SEED) {
-        Ok(body) => {
+    let status = match (
+        Body::new(RobotConfig::SEED),
+        Body::new(RobotConfig::PLANNED),
+    ) {
+        (Ok(body), Ok(planned)) => {
             let rate = quadwalk_scenario::DEFAULT_RATE_HZ;
             let trace = |k: u64, out: &TickOutput| {
                 if cfg!(feature = "trace") {
                     hprintln!("{}", quadwalk_scenario::TraceLine(k, out));
                 }
             };
-            // Open loop (traced), then the IMU run: both summaries, in the host's order.
-            let open_loop =
-                quadwalk_scenario::run_with(&mut body.clone(), rate, false, measured_tick, trace);
-            let imu = open_loop.and_then(|s| {
-                quadwalk_scenario::run_with(&mut body.clone(), rate, true, measured_tick, |_, _| {})
-                    .map(|i| (s, i))
-            });
-            match imu {
-                Ok((summary, imu)) => {
+            // The seed's timing open loop (traced) and with the IMU, then the planner's (the
+            // default robot's) both ways: the four summaries, in the host's order.
+            let runs =
+                quadwalk_scenario::run_with(&mut body.clone(), rate, false, measured_tick, trace)
+                    .and_then(|s| {
+                        let i = quadwalk_scenario::run_with(
+                            &mut body.clone(),
+                            rate,
+                            true,
+                            measured_tick,
+                            |_, _| {},
+                        )?;
+                        let p = quadwalk_scenario::run_with(
+                            &mut planned.clone(),
+                            rate,
+                            false,
+                            measured_tick,
+                            |_, _| {},
+                        )?;
+                        let pi = quadwalk_scenario::run_with(
+                            &mut planned.clone(),
+                            rate,
+                            true,
+                            measured_tick,
+                            |_, _| {},
+                        )?;
+                        Ok((s, i, p, pi))
+                    });
+            match runs {
+                Ok((summary, imu, planned, planned_imu)) => {
                     hprintln!("{}", summary);
                     hprintln!("{}", imu);
+                    hprintln!("{}", planned);
+                    hprintln!("{}", planned_imu);
                     hprintln!("# fuse_runs={}", run_fuse(rate));
                     debug::EXIT_SUCCESS
                 }
@@ -134,8 +160,8 @@ fn main() -> ! {
                 }
             }
         }
-        Err(e) => {
-            hprintln!("# seed config rejected: {:?}", e);
+        (Err(e), _) | (_, Err(e)) => {
+            hprintln!("# config rejected: {:?}", e);
             debug::EXIT_FAILURE
         }
     };
