@@ -1,4 +1,6 @@
-//! Speed of the control path: one full `Body::tick` and one leg IK.
+//! Speed of the control path: one full `Body::tick` (the seed's timing, `tick/walk` and
+//! `tick/trot`, and the planner's, `tick/planned/walk` and `tick/planned/trot`, in the same
+//! run) and one leg IK.
 //!
 //! Run with `cargo bench -p quadwalk-core` (or `cargo xtask bench`). For scale, the seed's Python
 //! takes 87 µs per `PositionUpdate` and 2 µs per `IKSolver` call on the development machine.
@@ -9,8 +11,8 @@ use quadwalk_core::{
 };
 use std::hint::black_box;
 
-fn walking_body(gait: Gait) -> (Body, Command) {
-    let mut body = match Body::new(RobotConfig::SEED) {
+fn walking_body(config: RobotConfig, gait: Gait) -> (Body, Command) {
+    let mut body = match Body::new(config) {
         Ok(body) => body,
         Err(e) => panic!("seed config rejected: {e}"),
     };
@@ -31,11 +33,13 @@ fn walking_body(gait: Gait) -> (Body, Command) {
 }
 
 fn tick(c: &mut Criterion) {
-    for gait in [Gait::Walk, Gait::Trot] {
-        let (mut body, command) = walking_body(gait);
-        c.bench_function(&format!("tick/{}", gait.name()), |b| {
-            b.iter(|| black_box(body.tick(black_box(0.01), black_box(&command))))
-        });
+    for (timing, config) in [("", RobotConfig::SEED), ("planned/", RobotConfig::PLANNED)] {
+        for gait in [Gait::Walk, Gait::Trot] {
+            let (mut body, command) = walking_body(config, gait);
+            c.bench_function(&format!("tick/{timing}{}", gait.name()), |b| {
+                b.iter(|| black_box(body.tick(black_box(0.01), black_box(&command))))
+            });
+        }
     }
 }
 
