@@ -295,6 +295,8 @@ pub struct Robot<B: ServoBus> {
     /// answer); every step in the safe state tries again.
     outputs_off_pending: bool,
     reset: ResetReason,
+    /// [`Event::Boot`] went out: the first thing a new robot says, before any answer.
+    announced: bool,
     sensing: Sensing,
 }
 
@@ -340,6 +342,7 @@ impl<B: ServoBus> Robot<B> {
             failing_steps: 0,
             outputs_off_pending: false,
             reset: ResetReason::Unknown,
+            announced: false,
             sensing: Sensing::new(&config),
         })
     }
@@ -495,8 +498,10 @@ impl<B: ServoBus> Robot<B> {
     }
 
     /// Handles one decoded message at `now` and answers it on `out`. It feeds the watchdog,
-    /// whatever the answer.
+    /// whatever the answer. A frame that arrives before step 1 is answered after the boot
+    /// event: [`Event::Boot`] is always a new robot's first report.
     pub fn handle(&mut self, now: Instant, message: HostMessage, out: &mut impl Transmit) {
+        self.announce(out);
         self.last_frame = now;
         let seq = message.seq;
         let next = self.steps.wrapping_add(1);
@@ -646,9 +651,7 @@ impl<B: ServoBus> Robot<B> {
         }
         self.last_step = Some(now);
         self.steps = self.steps.wrapping_add(1);
-        if self.steps == 1 {
-            self.send_event(1, Event::Boot(self.reset), out);
-        }
+        self.announce(out);
         if self.state == State::Ready {
             self.apply_schedule(self.steps);
         }
@@ -675,6 +678,16 @@ impl<B: ServoBus> Robot<B> {
             self.send(&telemetry, out);
         }
         event.or(fell.then_some(Event::Fall))
+    }
+
+    /// Sends [`Event::Boot`] (step 1) unless it went out already: a new robot's first report,
+    /// whether its first call is a step or a frame it answers (bytes that arrived before
+    /// step 1, such as a host's `Arm` or `Disarm` meant for the processor before its reset).
+    fn announce(&mut self, out: &mut impl Transmit) {
+        if !self.announced {
+            self.announced = true;
+            self.send_event(1, Event::Boot(self.reset), out);
+        }
     }
 
     /// The telemetry of the last step, at `now`.

@@ -574,13 +574,20 @@ fn ping_is_answered_with_both_clocks() {
     let reports = rig.send(Request::Ping {
         host_time_us: 987_654_321,
     });
+    // Before the first step: the boot event goes out first.
     assert_eq!(
         reports,
-        [Report::Pong {
-            seq: 1,
-            host_time_us: 987_654_321,
-            robot_time_us: 1_234_000,
-        }]
+        [
+            Report::Event {
+                step: 1,
+                event: Event::Boot(ResetReason::Unknown)
+            },
+            Report::Pong {
+                seq: 1,
+                host_time_us: 987_654_321,
+                robot_time_us: 1_234_000,
+            }
+        ]
     );
 }
 
@@ -1388,6 +1395,60 @@ fn the_boot_event_and_the_telemetry_carry_the_reset_reason() {
         .unwrap()
         .with_reset_reason(ResetReason::PowerOn);
     assert_eq!(robot.step(at(10), &mut wire), Some(Event::Attached));
+}
+
+/// A host's `Arm` and `Disarm`, sent to the robot before a watchdog reset, reach the new robot
+/// before its first step (the bytes in the USB queue): its boot event still comes first, then
+/// the answers and the `Disarmed` event, and it boots exactly once.
+#[test]
+fn frames_before_the_first_step_are_answered_after_the_boot_event() {
+    let mut wire = Wire::default();
+    let mut robot = Robot::new(Recorder::default(), CONFIG, Settings::DEFAULT)
+        .unwrap()
+        .with_reset_reason(ResetReason::Watchdog);
+    let mut bytes = frame(1, Request::Action(Action::Arm));
+    bytes.extend(frame(2, Request::Action(Action::Disarm)));
+    robot.receive(at(0), &bytes, &mut wire);
+    assert_eq!(
+        wire.reports,
+        [
+            Report::Event {
+                step: 1,
+                event: Event::Boot(ResetReason::Watchdog)
+            },
+            Report::Ack { seq: 1, step: 1 },
+            Report::Event {
+                step: 1,
+                event: Event::Disarmed
+            },
+            Report::Ack { seq: 2, step: 1 },
+        ]
+    );
+    assert_eq!(robot.phase(), Phase::Disarmed);
+    assert_eq!(
+        robot.bus().ops,
+        [Op::Disable],
+        "the Disarm put the board to sleep"
+    );
+    robot.step(at(10), &mut wire);
+    robot.step(at(20), &mut wire);
+    let events: Vec<_> = wire
+        .reports
+        .iter()
+        .filter_map(|r| match r {
+            Report::Event { step, event } => Some((*step, *event)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        events,
+        [
+            (1, Event::Boot(ResetReason::Watchdog)),
+            (1, Event::Disarmed)
+        ],
+        "booted once, and disarmed"
+    );
+    assert_eq!(robot.phase(), Phase::Disarmed);
 }
 
 #[test]

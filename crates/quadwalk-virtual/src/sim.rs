@@ -74,16 +74,50 @@ pub struct Checks {
 }
 
 impl Checks {
+    /// Every invariant by name, with its violations: what [`Checks::clean`] wants all zero.
+    pub fn violations(&self) -> [(&'static str, u64); 7] {
+        [
+            ("out-of-limit pulses", self.out_of_limit),
+            ("overruns", self.overruns),
+            ("steps with outputs on while safe", self.unsafe_outputs),
+            ("late faults", self.late_faults),
+            ("spurious faults", self.spurious_faults),
+            ("late stops", self.late_stops),
+            ("missing boot events", self.missing_boot_events),
+        ]
+    }
+
+    /// The names of the invariants violated since `before` (an earlier copy of these checks).
+    pub fn violated_since(&self, before: &Checks) -> Vec<&'static str> {
+        self.violations()
+            .into_iter()
+            .zip(before.violations())
+            .filter(|((_, now), (_, then))| now > then)
+            .map(|((name, _), _)| name)
+            .collect()
+    }
+
     /// True when no invariant was violated.
     pub fn clean(&self) -> bool {
-        self.out_of_limit == 0
-            && self.overruns == 0
-            && self.unsafe_outputs == 0
-            && self.late_faults == 0
-            && self.spurious_faults == 0
-            && self.late_stops == 0
-            && self.missing_boot_events == 0
+        self.violations().iter().all(|(_, n)| *n == 0)
     }
+}
+
+/// The last control step: when it ran, how long its bus transfers took, what they met.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StepInfo {
+    /// When it started, simulated microseconds since power-on.
+    pub start_us: u64,
+    /// How long its bus transfers took, microseconds.
+    pub spent_us: u64,
+    /// The robot's own step number (from 1 after each boot).
+    pub robot_step: u64,
+    /// A transfer failed (an injected error).
+    pub failed: bool,
+    /// A transfer was held up by a hang.
+    pub hung: bool,
+    /// The hardware watchdog reset the processor during it.
+    pub reset: bool,
 }
 
 /// The host end of the simulated link: decodes every frame the robot sends.
@@ -153,6 +187,7 @@ pub struct Sim {
     hung_now: bool,
     /// The current robot's overruns at the last check.
     seen_overruns: u32,
+    last_step: StepInfo,
 }
 
 impl Sim {
@@ -186,6 +221,7 @@ impl Sim {
             failed_now: false,
             hung_now: false,
             seen_overruns: 0,
+            last_step: StepInfo::default(),
         })
     }
 
@@ -202,6 +238,11 @@ impl Sim {
     /// Simulated time, microseconds since power-on.
     pub fn now_us(&self) -> u64 {
         self.now_us
+    }
+
+    /// The last control step ([`Sim::step`]).
+    pub fn last_step(&self) -> &StepInfo {
+        &self.last_step
     }
 
     /// What the checks found so far.
@@ -274,15 +315,17 @@ impl Sim {
         let now = Instant::from_micros(start - self.boot_us);
         self.robot.bus_mut().set_now(start);
         self.host.step_bytes = 0;
+        // The step's bus time is its requests' and its step's: a request (`Disarm`, `Arm` out
+        // of calibration) uses the bus too, so the transfers count from before them.
+        let failed_before = self.robot.bus().state().failed_transfers;
+        let hung_before = self.robot.bus().state().hung_transfers;
+        let hung_last = self.hung_now;
         let inbox = std::mem::take(&mut self.inbox);
         self.robot.receive(now, &inbox, &mut self.host);
         if self.last_frame_pending {
             self.last_frame_us = start;
             self.last_frame_pending = false;
         }
-        let failed_before = self.robot.bus().state().failed_transfers;
-        let hung_before = self.robot.bus().state().hung_transfers;
-        let hung_last = self.hung_now;
         let using_bus = !matches!(self.robot.phase(), Phase::Fault(_) | Phase::Disarmed);
         self.robot.step(now, &mut self.host);
         self.boot_steps += 1;
@@ -311,6 +354,14 @@ impl Sim {
             self.failing_steps + 1
         } else {
             0
+        };
+        self.last_step = StepInfo {
+            start_us: start,
+            spent_us: spent,
+            robot_step: self.robot.steps(),
+            failed: self.failed_now,
+            hung: self.hung_now,
+            reset: spent > WATCHDOG_TIMEOUT_US,
         };
         if spent > WATCHDOG_TIMEOUT_US {
             // The RTWDOG fires during the stalled step.

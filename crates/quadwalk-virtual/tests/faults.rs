@@ -265,6 +265,57 @@ fn a_hang_shorter_than_the_watchdog_is_one_late_step_and_no_reset() {
     assert!(sim.checks().clean(), "{:?}", sim.checks());
 }
 
+/// A hang that outlasts six watchdog resets (each new robot's first step, putting the board to
+/// sleep, hangs again) and ends 21.3 ms into the seventh boot's first step, where the host's
+/// `Arm` and `Disarm` (sent when the last telemetry said disarmed) reach the new robot before
+/// its step: the `Disarm`'s disable waits out the hang. Those 21.3 ms are the hang's (the next
+/// step is late as after any hang shorter than the watchdog, no overrun), and the boot event
+/// comes first, before the `Disarmed` event. The eight-hour soak of seed 303 met this at step
+/// 1 191 107 (3 h 19 min 24 s).
+#[test]
+fn a_hang_that_ends_in_a_disarm_before_the_first_step_is_a_hang_and_the_boot_event_comes_first() {
+    let mut sim = walking(FaultPlan::none());
+    let next = sim.last_step().start_us + PERIOD_US;
+    let reboot = WATCHDOG_TIMEOUT_US + PERIOD_US;
+    let end = next + 6 * reboot + 21_265;
+    let start = next - 6_042;
+    sim.plan_mut()
+        .push(window(FaultKind::Hang, start, end - start));
+    while sim.checks().resets < 6 {
+        sim.step();
+    }
+    assert_eq!(sim.now_us(), next + 5 * reboot + WATCHDOG_TIMEOUT_US);
+    let events = sim.events().len();
+    sim.send(Request::Action(Action::Arm));
+    sim.send(Request::Action(Action::Disarm));
+    sim.step();
+    let step = *sim.last_step();
+    assert_eq!((step.start_us, step.robot_step), (next + 6 * reboot, 1));
+    assert_eq!(
+        step.spent_us,
+        end - step.start_us + 39,
+        "the hang, then the sleep write"
+    );
+    assert!(step.hung && !step.reset);
+    assert_eq!(
+        sim.events()[events..],
+        [
+            (1, Event::Boot(ResetReason::Watchdog)),
+            (1, Event::Disarmed)
+        ]
+    );
+    let hang_overruns = sim.checks().hang_overruns;
+    sim.step();
+    assert_eq!(sim.checks().hang_overruns, hang_overruns + 1);
+    keep_alive(&mut sim, 10);
+    assert_eq!(sim.robot().phase(), Phase::Disarmed);
+    assert!(sim.robot().bus().state().asleep);
+    let checks = sim.checks();
+    assert!(checks.longest_step_us < PERIOD_US, "{checks:?}");
+    assert!(checks.clean(), "{checks:?}");
+    recovers(&mut sim);
+}
+
 #[test]
 fn the_link_dropped_mid_frame_loses_that_frame_only_and_a_silent_host_stops_the_walk() {
     let mut sim = walking(FaultPlan::none());
