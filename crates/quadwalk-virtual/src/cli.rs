@@ -41,6 +41,22 @@ pub struct Args {
     /// The soak's random seed.
     #[arg(long, value_name = "N", default_value_t = 1, requires = "soak")]
     pub seed: u64,
+    /// With --soak: replay the run and print every step from STEP on (its number over the
+    /// whole run, as a failed check's report names it), --steps of them.
+    #[arg(
+        long,
+        value_name = "STEP",
+        requires = "soak",
+        conflicts_with = "soak_seeds"
+    )]
+    pub from: Option<u64>,
+    /// With --from: how many steps to print (1..=1000000).
+    #[arg(long, value_name = "N", default_value_t = 200, requires = "from")]
+    pub steps: u64,
+    /// With --soak: run the soak for every seed of FIRST..=LAST (or FIRST..END) on all cores,
+    /// with a progress bar, and print a table of every check over every seed.
+    #[arg(long, value_name = "FIRST..=LAST", requires = "soak", conflicts_with = "seed", value_parser = parse_seeds)]
+    pub soak_seeds: Option<SeedRange>,
     /// Move a simulated robot with the board's outputs (quadwalk-physics: gravity, flat
     /// ground, hobby-servo model); prints what it measured every 5 s and the verdict on exit.
     #[arg(long, conflicts_with = "soak")]
@@ -61,6 +77,43 @@ pub struct Args {
     /// runs open loop, as a robot without one).
     #[arg(long, requires = "physics")]
     pub no_imu: bool,
+}
+
+/// Seeds `first..=last`, as `--soak-seeds` takes them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SeedRange {
+    /// The first seed.
+    pub first: u64,
+    /// The last seed (inclusive).
+    pub last: u64,
+}
+
+/// The most seeds one `--soak-seeds` runs.
+pub const MAX_SEEDS: u64 = 100_000;
+
+fn parse_seeds(text: &str) -> Result<SeedRange, String> {
+    let bad = || format!("'{text}' is not a range of seeds FIRST..=LAST or FIRST..END");
+    let (first, last, inclusive) = match text.split_once("..=") {
+        Some((a, b)) => (a, b, true),
+        None => {
+            let (a, b) = text.split_once("..").ok_or_else(bad)?;
+            (a, b, false)
+        }
+    };
+    let first: u64 = first.trim().parse().map_err(|_| bad())?;
+    let end: u64 = last.trim().parse().map_err(|_| bad())?;
+    let last = if inclusive {
+        end
+    } else {
+        end.checked_sub(1).ok_or_else(bad)?
+    };
+    if last < first {
+        return Err(format!("'{text}' holds no seed"));
+    }
+    if last - first >= MAX_SEEDS {
+        return Err(format!("'{text}': at most {MAX_SEEDS} seeds"));
+    }
+    Ok(SeedRange { first, last })
 }
 
 fn parse_fault(text: &str) -> Result<FaultWindow, String> {
@@ -92,6 +145,12 @@ pub fn options(args: &Args) -> Result<Options, Failure> {
     {
         return Err(Failure::Usage(format!(
             "--tcp {addr}: not a loopback address (use 127.0.0.1:PORT)"
+        )));
+    }
+    if args.from.is_some() && !(1..=1_000_000).contains(&args.steps) {
+        return Err(Failure::Usage(format!(
+            "--steps must be in 1..=1000000, not {}",
+            args.steps
         )));
     }
     let robot = match &args.robot {
@@ -151,10 +210,38 @@ pub fn options(args: &Args) -> Result<Options, Failure> {
 pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), Failure> {
     let options = options(args)?;
     if let Some(seconds) = args.soak {
-        let report = crate::soak::soak(options.robot, options.settings, seconds, args.seed)
-            .map_err(|e| Failure::Runtime(e.to_string()))?;
-        println!("{report}");
-        return if report.clean() {
+        let clean = match args.soak_seeds {
+            Some(seeds) => {
+                let table = crate::soak::soak_seeds(
+                    options.robot,
+                    options.settings,
+                    seconds,
+                    seeds.first..=seeds.last,
+                    true,
+                )
+                .map_err(|e| Failure::Runtime(e.to_string()))?;
+                println!("{table}");
+                table.clean()
+            }
+            None => {
+                let soak = crate::soak::SoakOptions {
+                    seconds,
+                    seed: args.seed,
+                };
+                let shown = args.from.map(|from| from..from.saturating_add(args.steps));
+                let mut print = |record: &crate::soak::StepRecord<'_>| {
+                    if shown.as_ref().is_some_and(|r| r.contains(&record.step)) {
+                        println!("{record}");
+                    }
+                };
+                let report =
+                    crate::soak::soak_traced(options.robot, options.settings, soak, &mut print)
+                        .map_err(|e| Failure::Runtime(e.to_string()))?;
+                println!("{report}");
+                report.clean()
+            }
+        };
+        return if clean {
             Ok(())
         } else {
             Err(Failure::Runtime("the soak found violations".into()))

@@ -41,14 +41,16 @@
 pub mod bus;
 pub mod cli;
 pub mod faults;
+pub mod imu;
 mod port;
 pub mod sim;
 pub mod soak;
 
 pub use bus::{BusState, SimBus, SimError};
 pub use faults::{FaultKind, FaultPlan, FaultWindow};
+pub use imu::{ImuEvent, ImuEventKind, SimImu};
 pub use port::{Endpoint, TX_CAPACITY, TxQueue};
-pub use sim::{Checks, Sim};
+pub use sim::{Checks, FallWatch, Sim, StepInfo};
 
 use port::{Port, PtyPort, TcpPort};
 use quadwalk_core::{RobotConfig, TickOutput};

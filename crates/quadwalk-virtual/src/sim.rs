@@ -22,7 +22,8 @@
 
 use crate::bus::SimBus;
 use crate::faults::FaultPlan;
-use quadwalk_core::{Mode, RobotConfig};
+use crate::imu::SimImu;
+use quadwalk_core::{BodyState, Mode, RobotConfig};
 use quadwalk_link::{
     Action, Decoder, Event, HostMessage, MAX_FRAME, Phase, Report, Request, ResetReason, Telemetry,
     encode,
@@ -71,19 +72,36 @@ pub struct Checks {
     /// Longest control step without a hang, microseconds: the bound the retries and the
     /// transfer timeouts give (it must stay under the control period).
     pub longest_step_us: u64,
+    /// Fall events (the body measured a fall; with the simulated IMU, [`Sim::with_imu`]).
+    pub falls: u64,
+    /// Falls the body got up from, into its walking position.
+    pub stand_ups: u64,
+    /// Steps a fallen robot took before it was upright and commanded again (see
+    /// [`FallWatch`]).
+    pub fallen_steps: u64,
 }
 
 impl Checks {
-    /// Every invariant by name, with its violations: what [`Checks::clean`] wants all zero.
-    pub fn violations(&self) -> [(&'static str, u64); 7] {
+    /// Every invariant, with its violations: what [`Checks::clean`] wants all zero.
+    pub fn violations(&self) -> [Violation; 8] {
+        let v = |name, column, count| Violation {
+            name,
+            column,
+            count,
+        };
         [
-            ("out-of-limit pulses", self.out_of_limit),
-            ("overruns", self.overruns),
-            ("steps with outputs on while safe", self.unsafe_outputs),
-            ("late faults", self.late_faults),
-            ("spurious faults", self.spurious_faults),
-            ("late stops", self.late_stops),
-            ("missing boot events", self.missing_boot_events),
+            v("out-of-limit pulses", "limit", self.out_of_limit),
+            v("overruns", "overrun", self.overruns),
+            v(
+                "steps with outputs on while safe",
+                "unsafe",
+                self.unsafe_outputs,
+            ),
+            v("late faults", "late-fault", self.late_faults),
+            v("spurious faults", "spurious", self.spurious_faults),
+            v("late stops", "late-stop", self.late_stops),
+            v("missing boot events", "boot", self.missing_boot_events),
+            v("steps taken while fallen", "fallen", self.fallen_steps),
         ]
     }
 
@@ -92,15 +110,26 @@ impl Checks {
         self.violations()
             .into_iter()
             .zip(before.violations())
-            .filter(|((_, now), (_, then))| now > then)
-            .map(|((name, _), _)| name)
+            .filter(|(now, then)| now.count > then.count)
+            .map(|(now, _)| now.name)
             .collect()
     }
 
     /// True when no invariant was violated.
     pub fn clean(&self) -> bool {
-        self.violations().iter().all(|(_, n)| *n == 0)
+        self.violations().iter().all(|v| v.count == 0)
     }
+}
+
+/// One invariant of [`Checks`] and how often it was violated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Violation {
+    /// Its name in a report line.
+    pub name: &'static str,
+    /// Its column's heading in the long soak's table.
+    pub column: &'static str,
+    /// Violations.
+    pub count: u64,
 }
 
 /// The last control step: when it ran, how long its bus transfers took, what they met.
@@ -118,6 +147,30 @@ pub struct StepInfo {
     pub hung: bool,
     /// The hardware watchdog reset the processor during it.
     pub reset: bool,
+}
+
+/// Where a fall stands, for the check that a fallen robot takes no step until it is upright
+/// and commanded again. A control step *is a step* when the body's state is `Starting`,
+/// `Walking` or `Stopping` (the gait runs) or any foot is out of stance (in swing).
+///
+/// - From the step whose body state is `Fallen`, the robot is [`FallWatch::Down`]: no step.
+/// - It may leave `Fallen` toward its walking position only once the body has truly been
+///   upright (the simulated IMU's attitude within the balance's upright tilt) for the balance's
+///   upright time, less two control periods (the robot counts its own steps); leaving it
+///   sooner is a violation too. Sent home (`Mode::Home`), it may leave at once.
+/// - Up again ([`FallWatch::Stood`]) it still takes no step until a command other than the one
+///   it held when it got up takes effect; then the fall is over.
+///
+/// A boot (the host's `Arm`, a reset) starts a new body: the fall is over.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum FallWatch {
+    /// No fall, or it is over.
+    #[default]
+    Up,
+    /// The body is `Fallen`.
+    Down,
+    /// The body left `Fallen` while holding this command: no step until another takes effect.
+    Stood(quadwalk_core::Command),
 }
 
 /// The host end of the simulated link: decodes every frame the robot sends.
@@ -188,6 +241,11 @@ pub struct Sim {
     /// The current robot's overruns at the last check.
     seen_overruns: u32,
     last_step: StepInfo,
+    /// The board's IMU ([`Sim::with_imu`]).
+    imu: Option<SimImu>,
+    fall: FallWatch,
+    /// Since when the body has been truly upright (the IMU's attitude), simulated microseconds.
+    upright_since_us: Option<u64>,
 }
 
 impl Sim {
@@ -222,7 +280,18 @@ impl Sim {
             hung_now: false,
             seen_overruns: 0,
             last_step: StepInfo::default(),
+            imu: None,
+            fall: FallWatch::Up,
+            upright_since_us: Some(0),
         })
+    }
+
+    /// The robot with an IMU on its board: before every step the board hands the robot
+    /// application the IMU's reading ([`SimImu::reading`], through `Robot::measure`), as the
+    /// firmware does; [`Sim::imu_mut`] schedules its faults and the body's tilts.
+    pub fn with_imu(mut self, imu: SimImu) -> Sim {
+        self.imu = Some(imu);
+        self
     }
 
     /// The robot now.
@@ -238,6 +307,21 @@ impl Sim {
     /// Simulated time, microseconds since power-on.
     pub fn now_us(&self) -> u64 {
         self.now_us
+    }
+
+    /// The board's IMU, if it has one.
+    pub fn imu(&self) -> Option<&SimImu> {
+        self.imu.as_ref()
+    }
+
+    /// The board's IMU, if it has one (to schedule its events).
+    pub fn imu_mut(&mut self) -> Option<&mut SimImu> {
+        self.imu.as_mut()
+    }
+
+    /// Where the fall check stands.
+    pub fn fall_watch(&self) -> FallWatch {
+        self.fall
     }
 
     /// The last control step ([`Sim::step`]).
@@ -320,6 +404,16 @@ impl Sim {
         let failed_before = self.robot.bus().state().failed_transfers;
         let hung_before = self.robot.bus().state().hung_transfers;
         let hung_last = self.hung_now;
+        if let Some(imu) = self.imu.as_mut() {
+            if let Some(reading) = imu.reading(start) {
+                self.robot.measure(reading);
+            }
+            let upright = imu.attitude(start).tilt_rad() < self.config.balance.upright_tilt_rad;
+            self.upright_since_us = match self.upright_since_us {
+                Some(since) if upright => Some(since),
+                _ => upright.then_some(start),
+            };
+        }
         let inbox = std::mem::take(&mut self.inbox);
         self.robot.receive(now, &inbox, &mut self.host);
         if self.last_frame_pending {
@@ -371,7 +465,11 @@ impl Sim {
             self.now_us = start + spent;
         }
         self.check();
+        self.check_fall(start);
         self.robot.bus_mut().plan_mut().retire(self.now_us);
+        if let Some(imu) = self.imu.as_mut() {
+            imu.retire(self.now_us);
+        }
         self.checks.time_us = self.now_us;
     }
 
@@ -443,9 +541,50 @@ impl Sim {
                     }
                 }
                 Event::Watchdog => self.checks.watchdog_stops += 1,
+                Event::Fall => self.checks.falls += 1,
                 _ => {}
             }
         }
         self.events_checked = self.host.events.len();
+    }
+
+    /// The fall check ([`FallWatch`]) after the step that started at `start`.
+    fn check_fall(&mut self, start: u64) {
+        let tick = self.robot.last_tick();
+        let stepping = matches!(
+            tick.state,
+            BodyState::Starting | BodyState::Walking | BodyState::Stopping
+        ) || tick.feet.iter().any(|f| !f.stance);
+        let command = *self.robot.command();
+        let booting = matches!(
+            self.robot.phase(),
+            Phase::Detached | Phase::Attached | Phase::Homing
+        );
+        self.fall = match self.fall {
+            _ if booting => FallWatch::Up,
+            FallWatch::Up | FallWatch::Stood(_) if tick.state == BodyState::Fallen => {
+                FallWatch::Down
+            }
+            FallWatch::Down if tick.state != BodyState::Fallen => {
+                let upright_us = self
+                    .upright_since_us
+                    .map_or(0, |since| start.saturating_sub(since));
+                let wait_s = self.config.balance.upright_time_s;
+                let wait_us = (f64::from(wait_s) * 1e6) as u64;
+                let early = upright_us + 2 * self.period_us < wait_us;
+                if command.mode != Mode::Home {
+                    self.checks.stand_ups += 1;
+                    if early {
+                        self.checks.fallen_steps += 1;
+                    }
+                }
+                FallWatch::Stood(command)
+            }
+            FallWatch::Stood(held) if command != held => FallWatch::Up,
+            watch => watch,
+        };
+        if self.fall != FallWatch::Up && stepping {
+            self.checks.fallen_steps += 1;
+        }
     }
 }

@@ -1,21 +1,24 @@
 //! Every injected fault and what the robot must do about it, on the simulated clock
 //! (`quadwalk_virtual::Sim`): servo-bus NACK, timeout, stuck bus and hangs (the hardware
 //! watchdog), the link dropped mid-frame, a host flooding commands at 1 kHz or sending nothing,
-//! and a short soak. Each test checks the outcome — standing or safe within a bounded number
-//! of steps, no out-of-limit pulse, the counters — and the recovery once the fault clears; the
-//! per-step checks of `Sim` (`Checks::clean`) hold throughout.
+//! a fall and the stand-up (the simulated IMU), and short soaks. Each test checks the outcome —
+//! standing or safe within a bounded number of steps, no out-of-limit pulse, the counters —
+//! and the recovery once the fault clears; the per-step checks of `Sim` (`Checks::clean`)
+//! hold throughout.
 #![allow(
     clippy::unwrap_used,
     reason = "tests: a failed unwrap is a failed test"
 )]
 
-use quadwalk_core::{Command, Mode, RobotConfig};
-use quadwalk_link::{Action, BusError, BusOp, Event, Fault, Phase, Request, ResetReason};
+use quadwalk_core::{BodyState, Command, Mode, RobotConfig};
+use quadwalk_link::{
+    Action, BusError, BusOp, Event, Fault, ImuStatus, Phase, Request, ResetReason,
+};
 use quadwalk_robot::Settings;
-use quadwalk_virtual::Sim;
 use quadwalk_virtual::faults::{FaultKind, FaultPlan, FaultWindow};
 use quadwalk_virtual::sim::WATCHDOG_TIMEOUT_US;
-use quadwalk_virtual::soak::soak;
+use quadwalk_virtual::soak::{soak, soak_seeds};
+use quadwalk_virtual::{FallWatch, ImuEvent, ImuEventKind, Sim, SimImu};
 
 const PERIOD_US: u64 = 10_000;
 
@@ -454,5 +457,96 @@ fn soak_half_a_simulated_hour() {
     );
     assert!(report.noise > 100 && report.floods > 0 && report.silences > 0);
     assert!(c.watchdog_stops > 0);
+    assert!(
+        report.imu_events.iter().all(|&n| n > 0),
+        "{:?}",
+        report.imu_events
+    );
+    assert!(c.falls > 0 && c.stand_ups > 0, "{c:?}");
     assert!(c.longest_step_us < PERIOD_US, "{c:?}");
+}
+
+/// A robot walking with its IMU, tipped over past the fall limit: it crouches and takes no step
+/// while it lies there or while still walking is commanded; set upright and told to stand it
+/// gets up once it has been upright for the balance's upright time, and walks again only when
+/// commanded to. The fall check (`Checks::fallen_steps`) holds throughout.
+#[test]
+fn a_fallen_robot_takes_no_step_until_it_is_upright_and_commanded_again() {
+    let mut sim = Sim::new(config(), Settings::DEFAULT, FaultPlan::none())
+        .unwrap()
+        .with_imu(SimImu::new(7));
+    step_until(&mut sim, 1_000, |s| s.robot().phase() == Phase::Ready);
+    let walk = Request::Command {
+        command: Command::walk(0.8, 0.0),
+        at_step: None,
+    };
+    sim.send(walk);
+    keep_alive(&mut sim, 100);
+    assert_eq!(sim.robot().body().state(), BodyState::Walking);
+    assert_eq!(sim.robot().imu_status(), ImuStatus::Ok);
+    let tilt = ImuEvent {
+        kind: ImuEventKind::Tilt {
+            roll_rad: 0.8,
+            pitch_rad: 0.0,
+        },
+        start_us: sim.now_us(),
+        duration_us: 2_000_000,
+    };
+    sim.imu_mut().unwrap().push(tilt);
+    step_until(&mut sim, 30, |s| {
+        s.robot().body().state() == BodyState::Fallen
+    });
+    assert_eq!(sim.fall_watch(), FallWatch::Down);
+    assert!(sim.events().iter().any(|(_, e)| *e == Event::Fall));
+    // Down, still commanded to walk, then upright again: it stays down while walking is held.
+    while sim.now_us() < tilt.end_us() + 2_000_000 {
+        sim.send(walk);
+        keep_alive(&mut sim, 1);
+        assert_eq!(sim.robot().body().state(), BodyState::Fallen);
+    }
+    // Told to stand: it gets up at once (upright for long enough already) and stands.
+    sim.send(Request::Command {
+        command: Command::STAND,
+        at_step: None,
+    });
+    keep_alive(&mut sim, 1);
+    assert_eq!(sim.robot().body().state(), BodyState::Moving);
+    assert_eq!(sim.fall_watch(), FallWatch::Stood(Command::STAND));
+    step_until(&mut sim, 500, |s| {
+        s.robot().body().state() == BodyState::Standing
+    });
+    assert_eq!(sim.fall_watch(), FallWatch::Stood(Command::STAND));
+    // Commanded again: the fall is over and it walks.
+    sim.send(walk);
+    step_until(&mut sim, 100, |s| {
+        s.robot().body().state() == BodyState::Walking
+    });
+    assert_eq!(sim.fall_watch(), FallWatch::Up);
+    let c = sim.checks();
+    assert_eq!((c.falls, c.stand_ups, c.fallen_steps), (1, 1, 0), "{c:?}");
+    assert!(c.clean(), "{c:?}");
+}
+
+/// A handful of fixed seeds beside the half hour, five simulated minutes each on all cores
+/// (`soak_seeds`, as the long soak runs them), with the IMU's events and falls.
+#[test]
+fn soak_fixed_seeds_for_five_simulated_minutes_each() {
+    let table = soak_seeds(config(), Settings::DEFAULT, 300, 1..=6, false).unwrap();
+    println!("{table}");
+    assert!(table.clean(), "{table}");
+    assert_eq!(
+        table.reports.iter().map(|r| r.seed).collect::<Vec<_>>(),
+        [1, 2, 3, 4, 5, 6]
+    );
+    let total = table.total();
+    assert!(total.steps > 6 * 29_000, "{total:?}");
+    assert!(total.resets > 0 && total.faults > 0, "{total:?}");
+    assert!(total.falls > 0 && total.stand_ups > 0, "{total:?}");
+    assert!(
+        table
+            .reports
+            .iter()
+            .all(|r| r.imu_events.iter().sum::<u64>() > 0),
+        "every seed's IMU had events"
+    );
 }
