@@ -389,6 +389,25 @@ mod tests {
     }
 
     #[test]
+    fn the_long_soak_takes_a_range_of_seeds_and_the_replay_a_step() {
+        for (text, (first, last)) in [
+            ("1..=100", (1, 100)),
+            ("1..101", (1, 100)),
+            ("7..=7", (7, 7)),
+        ] {
+            let a = args(&["--soak", "60", "--soak-seeds", text])
+                .unwrap()
+                .unwrap();
+            assert_eq!(a.soak_seeds, Some(SeedRange { first, last }), "{text}");
+        }
+        let a = args(&["--soak", "60", "--seed", "303", "--from", "1191007"])
+            .unwrap()
+            .unwrap();
+        assert_eq!((a.seed, a.from, a.steps), (303, Some(1_191_007), 200));
+        assert!(options(&a).is_ok());
+    }
+
+    #[test]
     fn bad_flags_are_one_line_naming_the_flag_with_exit_code_2() {
         for (list, flag) in [
             (&["--rate", "5"][..], "--rate"),
@@ -404,6 +423,35 @@ mod tests {
             (&["--soak", "10", "--tcp", "127.0.0.1:0"][..], "--soak"),
             (&["--seed", "3"][..], "--soak"),
             (&["--soak", "ten"][..], "--soak"),
+            (&["--from", "5"][..], "--soak"),
+            (&["--soak", "10", "--from", "x"][..], "--from"),
+            (&["--soak", "10", "--steps", "5"][..], "--from"),
+            (
+                &["--soak", "10", "--from", "5", "--steps", "0"][..],
+                "--steps",
+            ),
+            (&["--soak-seeds", "1..=3"][..], "--soak"),
+            (&["--soak", "10", "--soak-seeds", "x"][..], "--soak-seeds"),
+            (
+                &["--soak", "10", "--soak-seeds", "5..=2"][..],
+                "--soak-seeds",
+            ),
+            (
+                &["--soak", "10", "--soak-seeds", "1..1"][..],
+                "--soak-seeds",
+            ),
+            (
+                &["--soak", "10", "--soak-seeds", "0..=100000"][..],
+                "--soak-seeds",
+            ),
+            (
+                &["--soak", "10", "--soak-seeds", "1..=3", "--seed", "2"][..],
+                "--seed",
+            ),
+            (
+                &["--soak", "10", "--soak-seeds", "1..=3", "--from", "2"][..],
+                "--from",
+            ),
         ] {
             let failure = match args(list) {
                 Err(f) => f,

@@ -826,3 +826,54 @@ pub fn soak_seeds(
         threads: rayon::current_num_threads(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Seed 303's failure as the report named it before the fix: the line carries the step, the
+    /// time, the robot's view and the hang around it, and the replay starts 100 steps earlier.
+    #[test]
+    fn a_failed_check_names_its_step_time_and_the_faults_around_it() {
+        let hang = FaultWindow {
+            kind: FaultKind::Hang,
+            start_us: 11_963_853_958,
+            duration_us: 387_307,
+        };
+        let failure = FailedCheck {
+            step: 1_191_107,
+            time_us: 11_964_220_000,
+            checks: vec!["missing boot events"],
+            info: StepInfo {
+                start_us: 11_964_220_000,
+                spent_us: 21_304,
+                robot_step: 1,
+                ..StepInfo::default()
+            },
+            phase: Phase::Disarmed,
+            body: BodyState::Home,
+            mode: Mode::Home,
+            host: "normal",
+            bus_faults: vec![hang],
+            imu_events: Vec::new(),
+        };
+        assert_eq!(
+            failure.to_string(),
+            "step 1191107 at 11964.220000 s (3:19:24.220): missing boot events; robot step 1, 21304 us on the bus, phase disarmed, body Home, mode Home, host normal; injected: hang@11963.853958+0.387307 (active)"
+        );
+        let report = SoakReport {
+            seed: 303,
+            seconds: 28_800,
+            ..SoakReport::default()
+        };
+        assert_eq!(
+            report.replay(failure.step),
+            "cargo run --release -p quadwalk-virtual -- --soak 28800 --seed 303 --from 1191007"
+        );
+        assert!(
+            injected(&[hang], &[], 11_964_241_265).contains("(ended 0.000000 s before)"),
+            "{}",
+            injected(&[hang], &[], 11_964_241_265)
+        );
+    }
+}

@@ -102,6 +102,52 @@ fn serve_then_stop_with(signal: Signal) {
     );
 }
 
+/// `--soak --from STEP --steps N`: the replay prints those steps' lines, then the report.
+#[test]
+fn the_soak_replays_from_a_step_one_line_a_step() {
+    let out = Command::new(BIN)
+        .args([
+            "--soak", "2", "--seed", "303", "--from", "50", "--steps", "3",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let steps: Vec<&str> = stdout.lines().filter(|l| l.starts_with("step ")).collect();
+    assert_eq!(steps.len(), 3, "{stdout}");
+    for (line, n) in steps.iter().zip(50..) {
+        assert!(line.starts_with(&format!("step {n} t ")), "{line}");
+        assert!(
+            line.contains(" robot step ") && line.contains("injected: "),
+            "{line}"
+        );
+    }
+    assert!(stdout.contains("soak (seed 303)"), "{stdout}");
+    assert_eq!(stdout.lines().last(), Some("PASS"));
+}
+
+/// `--soak-seeds`: one row per seed, the totals, the verdict.
+#[test]
+fn the_long_soak_prints_a_row_per_seed_and_the_verdict() {
+    let out = Command::new(BIN)
+        .args(["--soak", "2", "--soak-seeds", "4..=6"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        stdout.starts_with("long soak: 3 seeds x 0.001 simulated hours"),
+        "{stdout}"
+    );
+    let rows: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.trim_start().starts_with(['4', '5', '6', 'a']))
+        .collect();
+    assert_eq!(rows.len(), 4, "{stdout}");
+    assert!(rows.iter().all(|r| r.ends_with("PASS")), "{stdout}");
+    assert_eq!(stdout.lines().last(), Some("PASS"));
+}
+
 /// `--physics --slope 10`: the line every 5 s shows the robot application's view beside the
 /// physics' (state, IMU status, attitude estimate, levelling), and Ctrl-C prints the verdict.
 #[test]
