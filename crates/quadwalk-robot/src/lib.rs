@@ -7,7 +7,8 @@
 //!
 //! ## Boot (seed §1.1)
 //! [`Robot::new`] starts [`Phase::Detached`] with the outputs off; step 1 sends
-//! [`Event::Boot`] with the reset reason. Then, one [`Robot::step`] at a time:
+//! [`Event::Boot`] with the reset reason, as the robot's first report (frames handled before
+//! step 1 are answered after it). Then, one [`Robot::step`] at a time:
 //! 1. **attach** — [`ServoBus::attach`] configures the board (PCA9685: MODE1 sleep → PRE_SCALE
 //!    from [`quadwalk_core::Pca9685::prescale`] → wake with auto-increment → MODE2 totem-pole);
 //!    [`Event::Attached`];

@@ -1346,12 +1346,17 @@ fn a_board_that_takes_the_pulses_but_never_enables_is_a_fault() {
     assert_eq!(steps, u32::from(Settings::DEFAULT.fault_after));
 }
 
+/// A robot started by the hardware watchdog: disarmed until `Arm`.
+fn after_watchdog_reset() -> Robot<Recorder> {
+    Robot::new(Recorder::default(), CONFIG, Settings::DEFAULT)
+        .unwrap()
+        .with_reset_reason(ResetReason::Watchdog)
+}
+
 #[test]
 fn the_boot_event_and_the_telemetry_carry_the_reset_reason() {
     let mut wire = Wire::default();
-    let mut robot = Robot::new(Recorder::default(), CONFIG, Settings::DEFAULT)
-        .unwrap()
-        .with_reset_reason(ResetReason::Watchdog);
+    let mut robot = after_watchdog_reset();
     // After a watchdog reset: disarmed, the board put to sleep, waiting for Arm.
     assert_eq!(robot.phase(), Phase::Disarmed);
     assert_eq!(robot.step(at(10), &mut wire), None);
@@ -1403,9 +1408,7 @@ fn the_boot_event_and_the_telemetry_carry_the_reset_reason() {
 #[test]
 fn frames_before_the_first_step_are_answered_after_the_boot_event() {
     let mut wire = Wire::default();
-    let mut robot = Robot::new(Recorder::default(), CONFIG, Settings::DEFAULT)
-        .unwrap()
-        .with_reset_reason(ResetReason::Watchdog);
+    let mut robot = after_watchdog_reset();
     let mut bytes = frame(1, Request::Action(Action::Arm));
     bytes.extend(frame(2, Request::Action(Action::Disarm)));
     robot.receive(at(0), &bytes, &mut wire);

@@ -81,14 +81,19 @@ pub struct ImuEvent {
 }
 
 impl ImuEvent {
-    /// When it ends, microseconds since power-on.
-    pub fn end_us(&self) -> u64 {
-        self.start_us.saturating_add(self.duration_us)
+    /// The times it covers, microseconds since power-on.
+    pub fn span(&self) -> std::ops::Range<u64> {
+        self.start_us..self.start_us.saturating_add(self.duration_us)
     }
 
-    /// True at `now_us`.
+    /// When it ends (the span's end).
+    pub fn end_us(&self) -> u64 {
+        self.span().end
+    }
+
+    /// True at `now_us` (in its span).
     pub fn is_active(&self, now_us: u64) -> bool {
-        (self.start_us..self.end_us()).contains(&now_us)
+        self.span().contains(&now_us)
     }
 }
 
