@@ -22,7 +22,8 @@
 
 use crate::bus::SimBus;
 use crate::faults::FaultPlan;
-use quadwalk_core::{Mode, RobotConfig};
+use crate::imu::SimImu;
+use quadwalk_core::{BodyState, Mode, RobotConfig};
 use quadwalk_link::{
     Action, Decoder, Event, HostMessage, MAX_FRAME, Phase, Report, Request, ResetReason, Telemetry,
     encode,
@@ -71,19 +72,105 @@ pub struct Checks {
     /// Longest control step without a hang, microseconds: the bound the retries and the
     /// transfer timeouts give (it must stay under the control period).
     pub longest_step_us: u64,
+    /// Fall events (the body measured a fall; with the simulated IMU, [`Sim::with_imu`]).
+    pub falls: u64,
+    /// Falls the body got up from, into its walking position.
+    pub stand_ups: u64,
+    /// Steps a fallen robot took before it was upright and commanded again (see
+    /// [`FallWatch`]).
+    pub fallen_steps: u64,
 }
 
 impl Checks {
+    /// Every invariant, with its violations: what [`Checks::clean`] wants all zero.
+    pub fn violations(&self) -> [Violation; 8] {
+        let v = |name, column, count| Violation {
+            name,
+            column,
+            count,
+        };
+        [
+            v("out-of-limit pulses", "limit", self.out_of_limit),
+            v("overruns", "overrun", self.overruns),
+            v(
+                "steps with outputs on while safe",
+                "unsafe",
+                self.unsafe_outputs,
+            ),
+            v("late faults", "late-fault", self.late_faults),
+            v("spurious faults", "spurious", self.spurious_faults),
+            v("late stops", "late-stop", self.late_stops),
+            v("missing boot events", "boot", self.missing_boot_events),
+            v("steps taken while fallen", "fallen", self.fallen_steps),
+        ]
+    }
+
+    /// The names of the invariants violated since `before` (an earlier copy of these checks).
+    pub fn violated_since(&self, before: &Checks) -> Vec<&'static str> {
+        self.violations()
+            .into_iter()
+            .zip(before.violations())
+            .filter(|(now, then)| now.count > then.count)
+            .map(|(now, _)| now.name)
+            .collect()
+    }
+
     /// True when no invariant was violated.
     pub fn clean(&self) -> bool {
-        self.out_of_limit == 0
-            && self.overruns == 0
-            && self.unsafe_outputs == 0
-            && self.late_faults == 0
-            && self.spurious_faults == 0
-            && self.late_stops == 0
-            && self.missing_boot_events == 0
+        self.violations().iter().all(|v| v.count == 0)
     }
+}
+
+/// One invariant of [`Checks`] and how often it was violated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Violation {
+    /// Its name in a report line.
+    pub name: &'static str,
+    /// Its column's heading in the long soak's table.
+    pub column: &'static str,
+    /// Violations.
+    pub count: u64,
+}
+
+/// The last control step: when it ran, how long its bus transfers took, what they met.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StepInfo {
+    /// When it started, simulated microseconds since power-on.
+    pub start_us: u64,
+    /// How long its bus transfers took, microseconds.
+    pub spent_us: u64,
+    /// The robot's own step number (from 1 after each boot).
+    pub robot_step: u64,
+    /// A transfer failed (an injected error).
+    pub failed: bool,
+    /// A transfer was held up by a hang.
+    pub hung: bool,
+    /// The hardware watchdog reset the processor during it.
+    pub reset: bool,
+}
+
+/// Where a fall stands, for the check that a fallen robot takes no step until it is upright
+/// and commanded again. A control step *is a step* when the body's state is `Starting`,
+/// `Walking` or `Stopping` (the gait runs) or any foot is out of stance (in swing).
+///
+/// - From the step whose body state is `Fallen`, the robot is [`FallWatch::Down`]: no step.
+/// - It may leave `Fallen` toward its walking position only once the body has truly been
+///   upright (the simulated IMU's attitude within the balance's upright tilt) for the balance's
+///   upright time, less two control periods (the robot counts its own steps); leaving it
+///   sooner is a violation too. Sent home (`Mode::Home`), it may leave at once.
+/// - Up again ([`FallWatch::Stood`]) it still takes no step until a command other than the one
+///   it held when it got up takes effect; then the fall is over.
+///
+/// A boot (the host's `Arm`, a reset) starts a new body: the fall is over.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum FallWatch {
+    /// No fall, or it is over.
+    #[default]
+    Up,
+    /// The body is `Fallen`.
+    Down,
+    /// The body left `Fallen` while holding this command: no step until another takes effect.
+    Stood(quadwalk_core::Command),
 }
 
 /// The host end of the simulated link: decodes every frame the robot sends.
@@ -153,6 +240,12 @@ pub struct Sim {
     hung_now: bool,
     /// The current robot's overruns at the last check.
     seen_overruns: u32,
+    last_step: StepInfo,
+    /// The board's IMU ([`Sim::with_imu`]).
+    imu: Option<SimImu>,
+    fall: FallWatch,
+    /// Since when the body has been truly upright (the IMU's attitude), simulated microseconds.
+    upright_since_us: Option<u64>,
 }
 
 impl Sim {
@@ -186,7 +279,19 @@ impl Sim {
             failed_now: false,
             hung_now: false,
             seen_overruns: 0,
+            last_step: StepInfo::default(),
+            imu: None,
+            fall: FallWatch::Up,
+            upright_since_us: Some(0),
         })
+    }
+
+    /// The robot with an IMU on its board: before every step the board hands the robot
+    /// application the IMU's reading ([`SimImu::reading`], through `Robot::measure`), as the
+    /// firmware does; [`Sim::imu_mut`] schedules its faults and the body's tilts.
+    pub fn with_imu(mut self, imu: SimImu) -> Sim {
+        self.imu = Some(imu);
+        self
     }
 
     /// The robot now.
@@ -202,6 +307,26 @@ impl Sim {
     /// Simulated time, microseconds since power-on.
     pub fn now_us(&self) -> u64 {
         self.now_us
+    }
+
+    /// The board's IMU, if it has one.
+    pub fn imu(&self) -> Option<&SimImu> {
+        self.imu.as_ref()
+    }
+
+    /// The board's IMU, if it has one (to schedule its events).
+    pub fn imu_mut(&mut self) -> Option<&mut SimImu> {
+        self.imu.as_mut()
+    }
+
+    /// Where the fall check stands.
+    pub fn fall_watch(&self) -> FallWatch {
+        self.fall
+    }
+
+    /// The last control step ([`Sim::step`]).
+    pub fn last_step(&self) -> &StepInfo {
+        &self.last_step
     }
 
     /// What the checks found so far.
@@ -274,15 +399,27 @@ impl Sim {
         let now = Instant::from_micros(start - self.boot_us);
         self.robot.bus_mut().set_now(start);
         self.host.step_bytes = 0;
+        // The step's bus time is its requests' and its step's: a request (`Disarm`, `Arm` out
+        // of calibration) uses the bus too, so the transfers count from before them.
+        let failed_before = self.robot.bus().state().failed_transfers;
+        let hung_before = self.robot.bus().state().hung_transfers;
+        let hung_last = self.hung_now;
+        if let Some(imu) = self.imu.as_mut() {
+            if let Some(reading) = imu.reading(start) {
+                self.robot.measure(reading);
+            }
+            let upright = imu.attitude(start).tilt_rad() < self.config.balance.upright_tilt_rad;
+            self.upright_since_us = match self.upright_since_us {
+                Some(since) if upright => Some(since),
+                _ => upright.then_some(start),
+            };
+        }
         let inbox = std::mem::take(&mut self.inbox);
         self.robot.receive(now, &inbox, &mut self.host);
         if self.last_frame_pending {
             self.last_frame_us = start;
             self.last_frame_pending = false;
         }
-        let failed_before = self.robot.bus().state().failed_transfers;
-        let hung_before = self.robot.bus().state().hung_transfers;
-        let hung_last = self.hung_now;
         let using_bus = !matches!(self.robot.phase(), Phase::Fault(_) | Phase::Disarmed);
         self.robot.step(now, &mut self.host);
         self.boot_steps += 1;
@@ -312,6 +449,14 @@ impl Sim {
         } else {
             0
         };
+        self.last_step = StepInfo {
+            start_us: start,
+            spent_us: spent,
+            robot_step: self.robot.steps(),
+            failed: self.failed_now,
+            hung: self.hung_now,
+            reset: spent > WATCHDOG_TIMEOUT_US,
+        };
         if spent > WATCHDOG_TIMEOUT_US {
             // The RTWDOG fires during the stalled step.
             self.now_us = start + WATCHDOG_TIMEOUT_US;
@@ -320,7 +465,11 @@ impl Sim {
             self.now_us = start + spent;
         }
         self.check();
+        self.check_fall(start);
         self.robot.bus_mut().plan_mut().retire(self.now_us);
+        if let Some(imu) = self.imu.as_mut() {
+            imu.retire(self.now_us);
+        }
         self.checks.time_us = self.now_us;
     }
 
@@ -392,9 +541,50 @@ impl Sim {
                     }
                 }
                 Event::Watchdog => self.checks.watchdog_stops += 1,
+                Event::Fall => self.checks.falls += 1,
                 _ => {}
             }
         }
         self.events_checked = self.host.events.len();
+    }
+
+    /// The fall check ([`FallWatch`]) after the step that started at `start`.
+    fn check_fall(&mut self, start: u64) {
+        let tick = self.robot.last_tick();
+        let stepping = matches!(
+            tick.state,
+            BodyState::Starting | BodyState::Walking | BodyState::Stopping
+        ) || tick.feet.iter().any(|f| !f.stance);
+        let command = *self.robot.command();
+        let booting = matches!(
+            self.robot.phase(),
+            Phase::Detached | Phase::Attached | Phase::Homing
+        );
+        self.fall = match self.fall {
+            _ if booting => FallWatch::Up,
+            FallWatch::Up | FallWatch::Stood(_) if tick.state == BodyState::Fallen => {
+                FallWatch::Down
+            }
+            FallWatch::Down if tick.state != BodyState::Fallen => {
+                let upright_us = self
+                    .upright_since_us
+                    .map_or(0, |since| start.saturating_sub(since));
+                let wait_s = self.config.balance.upright_time_s;
+                let wait_us = (f64::from(wait_s) * 1e6) as u64;
+                let early = upright_us + 2 * self.period_us < wait_us;
+                if command.mode != Mode::Home {
+                    self.checks.stand_ups += 1;
+                    if early {
+                        self.checks.fallen_steps += 1;
+                    }
+                }
+                FallWatch::Stood(command)
+            }
+            FallWatch::Stood(held) if command != held => FallWatch::Up,
+            watch => watch,
+        };
+        if self.fall != FallWatch::Up && stepping {
+            self.checks.fallen_steps += 1;
+        }
     }
 }
