@@ -83,7 +83,7 @@ fn a_script_run_logs_one_joint_commands_message_per_tick() {
         .collect();
     assert_eq!(ticks, (1..=300).collect::<Vec<_>>());
     // Two script entries, two commands; the body walked forward (at the planned walk's
-    // 0.016 m/s, after the shift before the first step).
+    // 0.013 m/s, after the shift before the first step).
     assert_eq!(log.commands().count(), 2);
     let last = log.ticks().last().unwrap().unwrap();
     let position = last.body_state.pose.unwrap().position.unwrap();

@@ -346,7 +346,7 @@ fn check_walked_forward(log: &LogReader) {
     let x = |t: &TickRecord| t.body_state.pose.unwrap().position.unwrap().x;
     let x0 = x(&ticks[0]);
     let x1 = x(&ticks[ticks.len() - 1]);
-    // The planned walk's top speed is 0.016 m/s (the core README's "Planner").
+    // The planned walk's top speed is 0.013 m/s (the core README's "Planner").
     assert!(x1 - x0 > 0.01, "the body moved forward: {x0} -> {x1}");
     for pair in ticks.windows(2) {
         assert_eq!(pair[1].joint_commands.tick, pair[0].joint_commands.tick + 1);
@@ -419,7 +419,7 @@ fn keys_steer_the_virtual_robot_and_the_log_shows_what_the_robot_did() {
     check_walked_forward(&log);
     // The robot walked (its own odometry, which the log holds) and stood again after Esc
     // (the window sends a stand command as it closes; the last steps take up to a cycle of the
-    // planned walk, 3.2 s).
+    // planned walk, 3.7 s).
     std::thread::sleep(Duration::from_millis(4000));
     let status = live.robot.stop().unwrap();
     assert_eq!(status.rejected_frames, 0);

@@ -50,8 +50,10 @@ pub const SHIFT_TIME_S: f32 = 0.3;
 const MARGIN_BUFFER_M: f32 = 0.003;
 
 /// Under the planner, how far either side of a shared diagonal the COM is when one swing ends
-/// and the next begins, metres: the margin at those hand-overs.
-const CROSSING_M: f32 = 0.004;
+/// and the next begins, metres: the margin at those hand-overs. At 4 mm a sideways push of
+/// 1 N·s while walking tipped the simulated robot; at 8 mm it rides it out
+/// (`crates/quadwalk-physics/README.md`, "Balance").
+const CROSSING_M: f32 = 0.008;
 
 /// Shortest four-foot phase, as a fraction of the gait cycle, that holds a whole COM transition
 /// between two support triangles. A shorter one (stance fraction 0.75 has none) makes the

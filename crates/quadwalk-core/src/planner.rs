@@ -54,7 +54,7 @@ const PLANNED_SHARE: f32 = 0.85;
 const JACOBIAN_STEP_RAD: f32 = 1e-3;
 /// The shortest four-foot phase, as a fraction of the cycle, between two swings of a gait with
 /// COM compensation: the COM crosses a diagonal in it.
-pub const MIN_FOUR_FOOT: f32 = 0.05;
+pub const MIN_FOUR_FOOT: f32 = 0.08;
 
 /// The timing of one tick's gait.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -395,6 +395,16 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<Calibration, ModelError> {
     })
 }
 
+/// The `[limits]` table's keys and their values in `limits` (the no-load speeds are the servo
+/// models'), in the file's order.
+pub(crate) fn limits_keys(limits: &MotionLimits) -> [(&'static str, f32); 3] {
+    [
+        ("servo_speed_fraction", limits.servo_speed_fraction),
+        ("body_speed_mps", limits.body_speed_mps),
+        ("body_accel_mps2", limits.body_accel_mps2),
+    ]
+}
+
 fn set<T>(field: &mut T, value: Option<T>) {
     if let Some(v) = value {
         *field = v;
@@ -515,13 +525,10 @@ pub fn to_calibration_toml(config: &RobotConfig) -> String {
         float(g.stability_margin_m),
         g.timing.name(),
     ));
-    let l = &config.limits;
-    out.push_str(&format!(
-        "\n[limits]\nservo_speed_fraction = {}\nbody_speed_mps = {}\nbody_accel_mps2 = {}\n",
-        float(l.servo_speed_fraction),
-        float(l.body_speed_mps),
-        float(l.body_accel_mps2),
-    ));
+    out.push_str("\n[limits]\n");
+    for (key, value) in limits_keys(&config.limits) {
+        out.push_str(&format!("{key} = {}\n", float(value)));
+    }
     let p = &config.posture;
     out.push_str(&format!(
         "\n[posture]\nheight_m = {}\nroll_rad = {}\npitch_rad = {}\nyaw_rad = {}\nshift_m = {}\n",

@@ -163,16 +163,15 @@ pub fn rust_source(config: &RobotConfig) -> String {
         f(a.gravity_m_s2),
     );
     let l = &config.limits;
-    let _ = writeln!(
-        out,
-        "    limits: ::quadwalk_core::MotionLimits {{ servo_20kg_rad_s: {}, servo_35kg_rad_s: {}, \
-         servo_speed_fraction: {}, body_speed_mps: {}, body_accel_mps2: {} }},",
-        f(l.servo_20kg_rad_s),
-        f(l.servo_35kg_rad_s),
-        f(l.servo_speed_fraction),
-        f(l.body_speed_mps),
-        f(l.body_accel_mps2),
-    );
+    out.push_str("    limits: ::quadwalk_core::MotionLimits {");
+    let speeds = [
+        ("servo_20kg_rad_s", l.servo_20kg_rad_s),
+        ("servo_35kg_rad_s", l.servo_35kg_rad_s),
+    ];
+    for (key, value) in speeds.into_iter().chain(crate::calibration::limits_keys(l)) {
+        let _ = write!(out, " {key}: {},", f(value));
+    }
+    out.push_str(" },\n");
     out.push_str("};\n");
     out
 }

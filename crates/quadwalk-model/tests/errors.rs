@@ -469,27 +469,30 @@ fn config_errors_point_at_their_key() {
 
 #[test]
 fn the_gait_timing_and_the_limits_are_named_with_their_line() {
-    let line = line_of(TOML, "[gait]", "timing");
-    let bad = replace_after(TOML, "[gait]", "timing = \"servo\"", "timing = \"fast\"");
-    check(
-        &toml_error(&bad),
-        TOML_NAME,
-        Some(line),
-        "gait.timing must be \"seed\" or \"servo\", not \"fast\"",
-    );
-    let line = line_of(TOML, "\n[limits]", "[limits]");
-    let bad = replace_after(
-        TOML,
-        "\n[limits]",
-        "servo_speed_fraction = 0.7",
-        "servo_speed_fraction = 1.5",
-    );
-    check(
-        &toml_error(&bad),
-        TOML_NAME,
-        Some(line),
-        "Limits is out of range",
-    );
+    // (the table, the text the error's line holds, the value replaced, the message)
+    let cases = [
+        (
+            "[gait]",
+            "timing",
+            ["timing = \"servo\"", "timing = \"fast\""],
+            "gait.timing must be \"seed\" or \"servo\", not \"fast\"",
+        ),
+        (
+            "\n[limits]",
+            "[limits]",
+            ["servo_speed_fraction = 0.7", "servo_speed_fraction = 1.5"],
+            "Limits is out of range",
+        ),
+    ];
+    for (table, at, [from, to], message) in cases {
+        let bad = replace_after(TOML, table, from, to);
+        check(
+            &toml_error(&bad),
+            TOML_NAME,
+            Some(line_of(TOML, table, at)),
+            message,
+        );
+    }
     assert_eq!(
         load(URDF, TOML).unwrap().config.gait.timing,
         quadwalk_core::GaitTiming::Servo

@@ -162,7 +162,7 @@ fn walking_onto_a_40_degree_slope_is_a_fall() {
     let walk = walking(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
     let limit = Robot::default_robot().config.balance.fall_tilt_rad;
     let (mut past_limit, mut fallen) = (None, None);
-    for k in 0..3000u32 {
+    for k in 0..4000u32 {
         let out = *t.tick(&walk);
         if past_limit.is_none() && t.state().tilt_rad() > limit {
             past_limit = Some(k);

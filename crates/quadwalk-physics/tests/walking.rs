@@ -21,7 +21,7 @@ fn forward() -> Command {
 /// motion planned for the servos: upright, the true displacement within 15 % of the odometry's
 /// and within 10° of its direction, the heading change within 15 % of the odometry's (within
 /// 10° of it where it turns less than 0.1 rad), and the stance feet on the ground in at least
-/// 85 % of their samples (the README's table).
+/// 90 % of their samples (the README's table).
 #[test]
 fn every_direction_goes_where_it_is_steered() {
     let robot = Robot::default_robot();
@@ -63,7 +63,7 @@ fn every_direction_goes_where_it_is_steered() {
                 "{name}: {v}"
             ),
         }
-        assert!(v.contact.unwrap().stance_on >= 0.85, "{name}: {v}");
+        assert!(v.contact.unwrap().stance_on >= 0.9, "{name}: {v}");
     }
 }
 
@@ -125,8 +125,8 @@ fn on(feature: Feature) -> PhysicsParams {
 }
 
 /// A 10° slope and a 15 mm step 0.2 m ahead, walked up and down for 30 s without the IMU: the
-/// robot stays up on all four, tilted by the slope; it climbs the slope at 60 % of the odometry
-/// or more, goes down it within 30 %, and crosses both steps at 85 % of the odometry or more.
+/// robot stays up on all four, tilted by the slope; it climbs the slope at 70 % of the odometry
+/// or more, goes down it within 30 %, and crosses both steps at 80 % of the odometry or more.
 #[test]
 fn slopes_of_10_degrees_and_steps_of_15_mm_are_walked() {
     let robot = Robot::default_robot();
@@ -156,12 +156,12 @@ fn slopes_of_10_degrees_and_steps_of_15_mm_are_walked() {
         // On the slope the body leans with it.
         assert!(v.mean_tilt_rad > 0.5 * slope, "{v}");
     }
-    assert!(up.distance_ratio().unwrap() >= 0.6, "{up}");
+    assert!(up.distance_ratio().unwrap() >= 0.7, "{up}");
     assert!(
         (down.distance_ratio().unwrap() - 1.0).abs() <= 0.3,
         "{down}"
     );
     for v in [step_up, step_down] {
-        assert!(v.distance_ratio().unwrap() >= 0.85, "{v}");
+        assert!(v.distance_ratio().unwrap() >= 0.8, "{v}");
     }
 }

@@ -349,7 +349,7 @@ fn the_link_dropped_mid_frame_loses_that_frame_only_and_a_silent_host_stops_the_
     );
     assert_eq!(sim.robot().command().mode, Mode::Stand);
     // Standing within a gait cycle and the last steps (the default robot's planned walk cycle
-    // is 3.2 s at its top speed).
+    // is 3.7 s at its top speed).
     for _ in 0..500 {
         sim.step();
     }

@@ -51,7 +51,7 @@ fn the_robot_application_stands_and_walks_the_simulated_robot() {
     }
     let walked = robot.stop().unwrap().physics.unwrap();
     let moved = walked.state.position_m[0] - s.position_m[0];
-    // The planned walk's top speed is 0.016 m/s (the core README's "Planner").
+    // The planned walk's top speed is 0.013 m/s (the core README's "Planner").
     assert!(moved > 0.02, "the simulated robot walked {moved} m");
     assert!(walked.verdict.upright(), "{}", walked.verdict);
     assert!(

@@ -119,30 +119,15 @@ fn main() -> ! {
             };
             // The seed's timing open loop (traced) and with the IMU, then the planner's (the
             // default robot's) both ways: the four summaries, in the host's order.
+            let untraced = |b: &Body, imu: bool| {
+                quadwalk_scenario::run_with(&mut b.clone(), rate, imu, measured_tick, |_, _| {})
+            };
             let runs =
                 quadwalk_scenario::run_with(&mut body.clone(), rate, false, measured_tick, trace)
                     .and_then(|s| {
-                        let i = quadwalk_scenario::run_with(
-                            &mut body.clone(),
-                            rate,
-                            true,
-                            measured_tick,
-                            |_, _| {},
-                        )?;
-                        let p = quadwalk_scenario::run_with(
-                            &mut planned.clone(),
-                            rate,
-                            false,
-                            measured_tick,
-                            |_, _| {},
-                        )?;
-                        let pi = quadwalk_scenario::run_with(
-                            &mut planned.clone(),
-                            rate,
-                            true,
-                            measured_tick,
-                            |_, _| {},
-                        )?;
+                        let i = untraced(&body, true)?;
+                        let p = untraced(&planned, false)?;
+                        let pi = untraced(&planned, true)?;
                         Ok((s, i, p, pi))
                     });
             match runs {
