@@ -449,7 +449,8 @@ pub enum Event {
     Disarmed,
     /// Calibration began: the body is stopped, servos are moved one at a time.
     Calibrating,
-    /// The robot application started (control step 1), outputs off; why the processor reset.
+    /// The robot application started, outputs off; why the processor reset. Its first report,
+    /// before any answer or other event of control step 1.
     Boot(ResetReason),
     /// The body measured a fall: it stopped and is moving every servo to the safe crouch
     /// (`BodyState::Fallen`); it stands up again once upright with no motion commanded.

@@ -153,8 +153,8 @@ fn slopes_of_10_degrees_and_steps_of_15_mm_are_walked() {
     }
     let [up, down, step_up, step_down] = [verdicts[0], verdicts[1], verdicts[2], verdicts[3]];
     for v in [up, down] {
-        // On the slope the body leans with it.
-        assert!(v.mean_tilt_rad > 0.5 * slope, "{v}");
+        // On the slope the body leans with it (after the first 5–6 s on the flat before it).
+        assert!(v.mean_tilt_rad > 0.4 * slope, "{v}");
     }
     assert!(up.distance_ratio().unwrap() >= 0.7, "{up}");
     assert!(
