@@ -148,7 +148,7 @@ fn a_replay_of_a_headless_log_renders() {
     let script = dir.path().join("s.toml");
     std::fs::write(
         &script,
-        "duration = 2.0\n[[command]]\nt = 0.0\nsteer = { forward = 1.0, turn = 0.4 }\n",
+        "duration = 4.0\n[[command]]\nt = 0.0\nsteer = { forward = 1.0, turn = 0.4 }\n",
     )
     .unwrap();
     let mcap = dir.path().join("run.mcap");
@@ -161,10 +161,11 @@ fn a_replay_of_a_headless_log_renders() {
         .unwrap();
     assert!(status.success());
     let replay = quadwalk_viewer::logio::load_replay(&mcap, &RobotConfig::SEED).unwrap();
-    assert_eq!(replay.frames.len(), 200);
+    assert_eq!(replay.frames.len(), 400);
     assert_eq!(replay.rate_hz, 100);
     let mut player = quadwalk_viewer::sources::replay::Player::new(replay.frames).unwrap();
-    player.seek(1.5);
+    // The planned walk's top speed is 0.013 m/s: a second in, it has barely left.
+    player.seek(3.5);
     let step = player.advance(0.0);
     let mut trails = Trails::new(400);
     for f in &player.frames()[step.frames] {
