@@ -128,6 +128,10 @@ pub struct BalanceParams {
     /// constant), slow beside the servos (about 0.1 s) so the loop stays stable, quick beside a
     /// walk up a hill.
     pub level_gain_per_s: f32,
+    /// The levelling leaves a measured attitude error within this alone, radians (default
+    /// 0.026, 1.5°): the attitude estimate's error while walking ([`Levelling::update`]). On
+    /// flat ground the body walks in the default posture; a slope is levelled to within this.
+    pub level_deadband_rad: f32,
     /// The time constant the COM's projection follows the measured gravity with, seconds
     /// (default 0.5): the ground's slope counts, the gait's rocking does not (projecting along
     /// the rocking made the COM compensation rock the body harder, on the physics).
@@ -157,6 +161,7 @@ impl BalanceParams {
     pub const DEFAULT: BalanceParams = BalanceParams {
         levelling: true,
         level_gain_per_s: 2.0,
+        level_deadband_rad: 0.026,
         gravity_filter_s: 0.5,
         fall_tilt_rad: 0.40,
         fall_lookahead_s: 0.1,
@@ -166,12 +171,16 @@ impl BalanceParams {
         attitude: AttitudeGains::DEFAULT,
     };
 
-    /// True when every value is in range (finite; gains and limits positive; the upright tilt
-    /// below the fall tilt; the filter's gains not negative).
+    /// True when every value is in range (finite; gains and limits positive; the levelling's
+    /// deadband not negative and under 45°; the upright tilt below the fall tilt; the filter's
+    /// gains not negative).
     pub fn is_valid(&self) -> bool {
         let positive = |v: f32| v.is_finite() && v > 0.0;
         let a = &self.attitude;
         positive(self.level_gain_per_s)
+            && self.level_deadband_rad.is_finite()
+            && self.level_deadband_rad >= 0.0
+            && self.level_deadband_rad < core::f32::consts::FRAC_PI_4
             && positive(self.gravity_filter_s)
             && positive(self.fall_tilt_rad)
             && self.fall_tilt_rad < core::f32::consts::FRAC_PI_2
@@ -220,23 +229,44 @@ impl Levelling {
     }
 
     /// One step of `dt` seconds. With a measurement, the correction integrates the error
-    /// between the `wanted` and the measured attitude (`(roll, pitch)`, radians) at `gain`
-    /// 1/s and is held within `±limit` less the posture input `posture` (so input and
-    /// correction together stay within the limits); without one it fades back to none at the
-    /// same rate.
+    /// between the `wanted` and the measured attitude (`(roll, pitch)`, radians) beyond
+    /// `deadband` at `gain` 1/s; where none would leave the error within the deadband, it
+    /// fades toward none at the same rate, and otherwise only as far as the error stays
+    /// within it. With no deadband it is a plain integrator. The correction is held
+    /// within `±limit` less the posture input `wanted` (so input and correction together stay
+    /// within the limits). Without a measurement it fades back to none at the same rate.
+    ///
+    /// The deadband is the attitude estimate's own error while walking: the filter's gravity
+    /// leans about 1° with the gait's accelerations (on the physics), a tilt the levelling
+    /// would otherwise build into the posture on flat ground and keep after the walk.
     pub fn update(
         &mut self,
         measured: Option<&Measurement>,
         wanted: Vector2<f32>,
         limit: Vector2<f32>,
-        gain: f32,
+        (gain, deadband): (f32, f32),
         dt: f32,
     ) {
         let k = crate::fpu::clamp(gain * dt, 0.0, 1.0);
         match measured {
             Some(m) => {
                 let error = wanted - Vector2::new(m.roll_rad, m.pitch_rad);
-                let c = self.correction + error * k;
+                // The error falls as the correction grows (one for one): the corrections that
+                // leave it within the deadband span `c + e ± deadband`. The correction moves
+                // toward the one of them nearest none, at the gain.
+                let axis = |c: f32, e: f32| {
+                    let aim = crate::fpu::clamp(0.0, c + e - deadband, c + e + deadband);
+                    let next = c + (aim - c) * k;
+                    if aim == 0.0 && libm::fabsf(next) < FADED_RAD {
+                        0.0
+                    } else {
+                        next
+                    }
+                };
+                let c = Vector2::new(
+                    axis(self.correction.x, error.x),
+                    axis(self.correction.y, error.y),
+                );
                 let room = |limit: f32, input: f32| {
                     let lo = -limit - input;
                     let hi = limit - input;
@@ -305,7 +335,7 @@ mod tests {
         for _ in 0..300 {
             let c = l.correction();
             let m = level(0.05 + c.x, 0.15 + c.y);
-            l.update(Some(&m), Vector2::zeros(), limit, 2.0, 0.01);
+            l.update(Some(&m), Vector2::zeros(), limit, (2.0, 0.0), 0.01);
         }
         assert!(
             (l.correction().x + 0.05).abs() < 1e-3,
@@ -324,7 +354,7 @@ mod tests {
                 Some(&level(0.0, 0.5 + c.y)),
                 Vector2::zeros(),
                 limit,
-                2.0,
+                (2.0, 0.0),
                 0.01,
             );
         }
@@ -336,7 +366,7 @@ mod tests {
                 Some(&level(0.0, 0.5 + c.y)),
                 Vector2::new(0.0, -0.1),
                 limit,
-                2.0,
+                (2.0, 0.0),
                 0.01,
             );
         }
@@ -350,12 +380,85 @@ mod tests {
             Some(&level(0.1, -0.1)),
             Vector2::zeros(),
             Vector2::new(0.2, 0.2),
-            2.0,
+            (2.0, 0.0),
             0.05,
         );
         assert!(l.correction() != Vector2::zeros());
         for _ in 0..1000 {
-            l.update(None, Vector2::zeros(), Vector2::new(0.2, 0.2), 2.0, 0.01);
+            l.update(
+                None,
+                Vector2::zeros(),
+                Vector2::new(0.2, 0.2),
+                (2.0, 0.0),
+                0.01,
+            );
+        }
+        assert_eq!(l.correction(), Vector2::zeros());
+    }
+
+    #[test]
+    fn an_error_within_the_deadband_is_left_alone_and_a_slope_is_levelled_to_its_edge() {
+        let limit = Vector2::new(0.2, 0.2);
+        let db = 0.026;
+        // A correction built on a slope, then flat ground whose estimate leans 0.02 rad (less
+        // than the deadband): the correction fades to exactly none and stays there.
+        let mut l = Levelling::NONE;
+        for _ in 0..300 {
+            let c = l.correction();
+            l.update(
+                Some(&level(0.0, 0.15 + c.y)),
+                Vector2::zeros(),
+                limit,
+                (2.0, db),
+                0.01,
+            );
+        }
+        // Levelled to the deadband's edge, from above: no chatter across it.
+        assert!(
+            (l.correction().y + 0.15 - db).abs() < 1e-3,
+            "{:?}",
+            l.correction()
+        );
+        let mut last = l.correction().y;
+        for _ in 0..300 {
+            let c = l.correction();
+            l.update(
+                Some(&level(0.0, 0.15 + c.y)),
+                Vector2::zeros(),
+                limit,
+                (2.0, db),
+                0.01,
+            );
+            let y = l.correction().y;
+            assert!(y <= last + 1e-6 && y >= -0.15 - db, "{y} after {last}");
+            last = y;
+        }
+        let mut in_band = false;
+        for _ in 0..1000 {
+            let c = l.correction();
+            l.update(
+                Some(&level(0.0, 0.02 + c.y)),
+                Vector2::zeros(),
+                limit,
+                (2.0, db),
+                0.01,
+            );
+            // Once in the band, the fading never takes the error out of it.
+            let inside = (0.02 + l.correction().y).abs() <= db + 1e-6;
+            assert!(inside || !in_band, "{:?}", l.correction());
+            in_band |= inside;
+        }
+        assert_eq!(l.correction(), Vector2::zeros());
+        // Within the band from the start: nothing is built at all.
+        let mut l = Levelling::NONE;
+        for _ in 0..100 {
+            l.update(
+                Some(&level(-0.02, 0.025)),
+                Vector2::zeros(),
+                limit,
+                (2.0, db),
+                0.01,
+            );
         }
         assert_eq!(l.correction(), Vector2::zeros());
     }
@@ -370,6 +473,10 @@ mod tests {
             },
             BalanceParams {
                 upright_tilt_rad: 0.5,
+                ..BalanceParams::DEFAULT
+            },
+            BalanceParams {
+                level_deadband_rad: -0.01,
                 ..BalanceParams::DEFAULT
             },
             BalanceParams {

@@ -925,8 +925,8 @@ impl Body {
             self.steering.pitch * p.pitch_rad,
         );
         let limit = Vector2::new(p.roll_rad, p.pitch_rad);
-        self.level
-            .update(measured, wanted, limit, b.level_gain_per_s, dt);
+        let gains = (b.level_gain_per_s, b.level_deadband_rad);
+        self.level.update(measured, wanted, limit, gains, dt);
     }
 
     /// From `Standing`: the new gait, then a home move, or the first step.
@@ -1706,19 +1706,21 @@ mod tests {
         let mut body = Body::new(RobotConfig::SEED).unwrap();
         // Standing on ground pitched 0.1 rad nose up: the body's measured pitch is the
         // ground's plus the correction.
+        // Levelled to within the deadband.
+        let level = 0.1 - body.config().balance.level_deadband_rad;
         let mut out = body.tick(DT, &Command::STAND);
         for _ in 0..400 {
             let m = tilted(0.0, -0.1 + out.levelling_rad.y);
             out = body.tick_measured(DT, &Command::STAND, Some(&m));
         }
         assert!(
-            (out.levelling_rad.y - 0.1).abs() < 1e-3,
+            (out.levelling_rad.y - level).abs() < 1e-3,
             "{:?}",
             out.levelling_rad
         );
         let q = out.world_from_body.rotation;
         let [_, pitch, _] = crate::roll_pitch_yaw([q.w, q.i, q.j, q.k]);
-        assert!((pitch - 0.1).abs() < 1e-3, "{pitch}");
+        assert!((pitch - level).abs() < 1e-3, "{pitch}");
         // A roll of 0.3 rad (below the fall tilt, still): held at the 0.2 rad limit.
         for _ in 0..400 {
             let m = tilted(0.3 + out.levelling_rad.x, 0.0);

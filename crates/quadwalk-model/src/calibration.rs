@@ -32,6 +32,7 @@ struct CalibrationFile {
 struct BalanceTable {
     levelling: Option<bool>,
     level_gain_per_s: Option<f32>,
+    level_deadband_rad: Option<f32>,
     gravity_filter_s: Option<f32>,
     fall_tilt_rad: Option<f32>,
     fall_lookahead_s: Option<f32>,
@@ -342,6 +343,7 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<Calibration, ModelError> {
     if let Some(b) = &parsed.balance {
         set(&mut balance.levelling, b.levelling);
         set(&mut balance.level_gain_per_s, b.level_gain_per_s);
+        set(&mut balance.level_deadband_rad, b.level_deadband_rad);
         set(&mut balance.gravity_filter_s, b.gravity_filter_s);
         set(&mut balance.fall_tilt_rad, b.fall_tilt_rad);
         set(&mut balance.fall_lookahead_s, b.fall_lookahead_s);
@@ -540,12 +542,13 @@ pub fn to_calibration_toml(config: &RobotConfig) -> String {
     ));
     let b = &config.balance;
     out.push_str(&format!(
-        "\n[balance]\nlevelling = {}\nlevel_gain_per_s = {}\ngravity_filter_s = {}\n\
-         fall_tilt_rad = {}\n\
+        "\n[balance]\nlevelling = {}\nlevel_gain_per_s = {}\nlevel_deadband_rad = {}\n\
+         gravity_filter_s = {}\nfall_tilt_rad = {}\n\
          fall_lookahead_s = {}\nupright_tilt_rad = {}\nupright_time_s = {}\n\
          crouch_height_m = {}\nattitude_kp = {}\nattitude_ki = {}\nattitude_accel_gate = {}\n",
         b.levelling,
         float(b.level_gain_per_s),
+        float(b.level_deadband_rad),
         float(b.gravity_filter_s),
         float(b.fall_tilt_rad),
         float(b.fall_lookahead_s),

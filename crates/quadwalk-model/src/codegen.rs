@@ -146,11 +146,12 @@ pub fn rust_source(config: &RobotConfig) -> String {
     let _ = writeln!(
         out,
         "    balance: ::quadwalk_core::BalanceParams {{ levelling: {}, level_gain_per_s: {}, \
-         gravity_filter_s: {}, fall_tilt_rad: {}, fall_lookahead_s: {}, upright_tilt_rad: {}, upright_time_s: {}, \
+         level_deadband_rad: {}, gravity_filter_s: {}, fall_tilt_rad: {}, fall_lookahead_s: {}, upright_tilt_rad: {}, upright_time_s: {}, \
          crouch_height_m: {}, attitude: ::quadwalk_core::AttitudeGains {{ kp: {}, ki: {}, \
          accel_gate: {}, gravity_m_s2: {} }} }},",
         b.levelling,
         f(b.level_gain_per_s),
+        f(b.level_deadband_rad),
         f(b.gravity_filter_s),
         f(b.fall_tilt_rad),
         f(b.fall_lookahead_s),

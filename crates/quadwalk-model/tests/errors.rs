@@ -535,6 +535,7 @@ fn a_balance_out_of_range_names_its_table() {
         // A crouch above the standing height.
         ("crouch_height_m = 0.09", "crouch_height_m = 0.2"),
         ("level_gain_per_s = 2.0", "level_gain_per_s = 0.0"),
+        ("level_deadband_rad = 0.026", "level_deadband_rad = -0.01"),
     ] {
         let bad = replace_after(TOML, "[balance]", from, to);
         check(

@@ -226,6 +226,7 @@ fn config() -> impl Strategy<Value = RobotConfig> {
         // The crouch below the standing height (and, mostly, within reach).
         c.balance.crouch_height_m = 0.75 * c.stand.height_m;
         c.balance.level_gain_per_s = r.2 / 100.0;
+        c.balance.level_deadband_rad = r.2 / 10_000.0;
         for (i, (zero, below, above, home, offset, reverse, negative)) in
             servos.into_iter().enumerate()
         {

@@ -108,22 +108,19 @@ fn main() -> ExitCode {
             }
         }
         if wants("terrain") {
-            println!("## terrain: walk gait forward 0.2 m/s, 30 s, feature 0.2 m ahead");
+            println!(
+                "## terrain: walk gait forward 0.2 m/s, 30 s, feature 0.2 m ahead; IMU off, then on"
+            );
+            let ten = 10f32.to_radians();
+            let slope = |angle_rad: f32| Feature::Slope { angle_rad };
             let cases = [
-                (
-                    "slope +10°",
-                    Feature::Slope {
-                        angle_rad: 10f32.to_radians(),
-                    },
-                ),
-                (
-                    "slope -10°",
-                    Feature::Slope {
-                        angle_rad: -10f32.to_radians(),
-                    },
-                ),
-                ("step +15 mm", Feature::Step { height_m: 0.015 }),
-                ("step -15 mm", Feature::Step { height_m: -0.015 }),
+                ("slope +10°", slope(ten), 0.0),
+                ("slope -10°", slope(-ten), 0.0),
+                // Rising 45° to the left of the walk: up and across it at once (a slope that
+                // rises straight across the walk is never walked onto from flat ground).
+                ("slope 10° at 45°", slope(ten), std::f32::consts::FRAC_PI_4),
+                ("step +15 mm", Feature::Step { height_m: 0.015 }, 0.0),
+                ("step -15 mm", Feature::Step { height_m: -0.015 }, 0.0),
                 (
                     "rough 10 mm",
                     Feature::Rough(quadwalk_physics::RoughPatch {
@@ -133,26 +130,47 @@ fn main() -> ExitCode {
                         length_m: 2.0,
                         width_m: 1.0,
                     }),
+                    0.0,
                 ),
             ];
-            for (name, feature) in cases {
-                let params = PhysicsParams {
-                    terrain: Terrain {
-                        feature,
-                        direction_rad: 0.0,
-                        start_m: TERRAIN_START_M,
-                    },
-                    ..p
-                };
+            let forward = walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
+            let on = |feature, direction_rad| PhysicsParams {
+                terrain: Terrain {
+                    feature,
+                    direction_rad,
+                    start_m: TERRAIN_START_M,
+                },
+                ..p
+            };
+            for (name, feature, direction) in cases {
                 line(
                     name,
-                    &judge(
-                        &robot,
-                        params,
-                        &walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2),
-                        30.0,
-                    )?,
+                    &judge(&robot, on(feature, direction), &forward, 30.0)?,
                 );
+            }
+            // With the IMU, each run on a thread of its own (they are independent).
+            let runs: Vec<Result<(Verdict, bool), String>> = std::thread::scope(|s| {
+                let handles: Vec<_> = cases
+                    .iter()
+                    .map(|&(_, feature, direction)| {
+                        let (robot, forward) = (&robot, &forward);
+                        s.spawn(move || {
+                            Trial::judge_with_imu(robot, on(feature, direction), forward, 30.0)
+                                .map_err(|e| e.to_string())
+                        })
+                    })
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join().unwrap_or_else(|_| Err("a run panicked".into())))
+                    .collect()
+            });
+            for ((name, ..), run) in cases.iter().zip(runs) {
+                let (v, core_fell) = run?;
+                line(&format!("{name}, IMU"), &v);
+                if core_fell {
+                    println!("{:<28} the balance reported a fall", "");
+                }
             }
         }
         if wants("sweep") {

@@ -15,7 +15,7 @@
 use crate::imu::ImuReading;
 use crate::physics::{CHANNELS, MeasuredState, Physics, PhysicsError, PhysicsParams};
 use crate::verdict::{ContactStats, FallRule, Judge, Track, Verdict};
-use quadwalk_core::{Attitude, Body, Command, Gait, Steering, TickOutput};
+use quadwalk_core::{Attitude, Body, BodyState, Command, Gait, Steering, TickOutput};
 use quadwalk_model::Robot;
 
 /// The core and the physics in step. See the module documentation.
@@ -349,6 +349,27 @@ impl Trial {
     ) -> Result<Verdict, PhysicsError> {
         let mut trial = Trial::new(robot, params, 100, FallRule::default())?;
         Ok(trial.run(command, seconds, true))
+    }
+
+    /// [`Trial::judge`] with the IMU in the loop: a trial [`Trial::settled`] with the feedback
+    /// on (0.7 s standing first), `command` run for `seconds` (stopping once fallen): its
+    /// verdict, and whether the balance reported a fall ([`BodyState::Fallen`]) at any tick.
+    pub fn judge_with_imu(
+        robot: &Robot,
+        params: PhysicsParams,
+        command: &Command,
+        seconds: f64,
+    ) -> Result<(Verdict, bool), PhysicsError> {
+        let mut trial = Trial::settled(robot, params, true)?;
+        let mut reported_fall = false;
+        let ticks = (seconds / f64::from(trial.dt_s)).round() as u64;
+        for _ in 0..ticks {
+            reported_fall |= trial.tick(command).state == BodyState::Fallen;
+            if trial.rig.judge.fell().is_some() {
+                break;
+            }
+        }
+        Ok((trial.verdict(), reported_fall))
     }
 
     /// Runs `command` for `seconds` of control ticks (stopping early once fallen when

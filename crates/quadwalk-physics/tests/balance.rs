@@ -66,15 +66,20 @@ fn walking_from_the_first_tick_the_filter_aligns_and_the_body_levels() {
     assert!(levelled < 3.0, "levelled to {levelled:.2}°; {tilt:?}");
 }
 
-/// Standing on the slope (from 3 s on) the body is held level within half a degree on average
-/// and a degree at worst: the walk's rocking, several degrees even on flat ground, aside.
+/// Standing on the slope (from 3 s on) the body is held level to within the levelling's
+/// deadband (1.5°) and half a degree more on average, a degree more at worst: the walk's
+/// rocking, several degrees even on flat ground, aside.
 #[test]
 fn standing_on_a_10_degree_slope_the_body_is_level() {
+    let deadband = Robot::default_robot().config.balance.level_deadband_rad;
     let (verdict, tilt) =
         trial(slope(10.0, 0.0), true).run_measuring_tilt(&Command::STAND, 6.0, 3.0);
     assert!(verdict.upright(), "{verdict}");
-    assert!(tilt.mean_attitude_tilt_rad.to_degrees() < 0.5, "{tilt:?}");
-    assert!(tilt.max_rad.to_degrees() < 1.0, "{tilt:?}");
+    assert!(
+        tilt.mean_attitude_tilt_rad < deadband + 0.5f32.to_radians(),
+        "{tilt:?}"
+    );
+    assert!(tilt.max_rad < deadband + 1f32.to_radians(), "{tilt:?}");
 }
 
 /// A 1 N·s push sideways while standing: the robot recovers with and without the feedback

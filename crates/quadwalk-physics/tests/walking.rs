@@ -124,11 +124,12 @@ fn on(feature: Feature) -> PhysicsParams {
     }
 }
 
-/// A 10° slope and a 15 mm step 0.2 m ahead, walked up and down for 30 s without the IMU: the
-/// robot stays up on all four, tilted by the slope; it climbs the slope at 70 % of the odometry
-/// or more, goes down it within 30 %, and crosses both steps at 80 % of the odometry or more.
+/// A 10° slope and a 15 mm step 0.2 m ahead, walked up and down for 30 s, without the IMU and
+/// with it: the robot stays up on all four, tilted by the slope without the IMU; it climbs the
+/// slope at 70 % of the odometry or more, goes down it within 30 %, and crosses both steps at
+/// 80 % of the odometry or more; with the IMU the balance reports no fall.
 #[test]
-fn slopes_of_10_degrees_and_steps_of_15_mm_are_walked() {
+fn slopes_of_10_degrees_and_steps_of_15_mm_are_walked_with_and_without_the_imu() {
     let robot = Robot::default_robot();
     let slope = 10f32.to_radians();
     let cases = [
@@ -137,31 +138,39 @@ fn slopes_of_10_degrees_and_steps_of_15_mm_are_walked() {
         Feature::Step { height_m: 0.015 },
         Feature::Step { height_m: -0.015 },
     ];
-    let verdicts: Vec<Verdict> = std::thread::scope(|s| {
-        let runs: Vec<_> = cases
-            .iter()
-            .map(|f| {
+    let runs: Vec<(Verdict, Option<bool>)> = std::thread::scope(|s| {
+        let runs: Vec<_> = [false, true]
+            .into_iter()
+            .flat_map(|imu| cases.iter().map(move |f| (imu, *f)))
+            .map(|(imu, f)| {
                 let robot = &robot;
-                s.spawn(move || judge(robot, on(*f), &forward(), 30.0))
+                s.spawn(move || {
+                    if imu {
+                        let (v, fell) =
+                            Trial::judge_with_imu(robot, on(f), &forward(), 30.0).unwrap();
+                        (v, Some(fell))
+                    } else {
+                        (judge(robot, on(f), &forward(), 30.0), None)
+                    }
+                })
             })
             .collect();
         runs.into_iter().map(|r| r.join().unwrap()).collect()
     });
-    for (f, v) in cases.iter().zip(&verdicts) {
-        eprintln!("{f:?}: {v}");
+    for (i, (v, reported_fall)) in runs.iter().enumerate() {
+        let f = &cases[i % cases.len()];
+        eprintln!("{f:?}, IMU {}: {v}", reported_fall.is_some());
         assert!(v.upright(), "{f:?}: {v}");
-    }
-    let [up, down, step_up, step_down] = [verdicts[0], verdicts[1], verdicts[2], verdicts[3]];
-    for v in [up, down] {
-        // On the slope the body leans with it (after the first 5–6 s on the flat before it).
-        assert!(v.mean_tilt_rad > 0.4 * slope, "{v}");
-    }
-    assert!(up.distance_ratio().unwrap() >= 0.7, "{up}");
-    assert!(
-        (down.distance_ratio().unwrap() - 1.0).abs() <= 0.3,
-        "{down}"
-    );
-    for v in [step_up, step_down] {
-        assert!(v.distance_ratio().unwrap() >= 0.8, "{v}");
+        assert_ne!(*reported_fall, Some(true), "{f:?}: a false fall; {v}");
+        let ratio = v.distance_ratio().unwrap();
+        match i % cases.len() {
+            0 => assert!(ratio >= 0.7, "{f:?}: {v}"),
+            1 => assert!((ratio - 1.0).abs() <= 0.3, "{f:?}: {v}"),
+            _ => assert!(ratio >= 0.8, "{f:?}: {v}"),
+        }
+        if reported_fall.is_none() && i < 2 {
+            // Open loop the body leans with the slope (after the first 5–6 s on the flat).
+            assert!(v.mean_tilt_rad > 0.4 * slope, "{v}");
+        }
     }
 }

@@ -5,8 +5,9 @@
 
 mod common;
 
-use common::{Client, SETTINGS, walk};
-use quadwalk_link::Request;
+use common::{Client, SETTINGS, boot_stand, walk};
+use quadwalk_core::BodyState;
+use quadwalk_link::{Action, Report, Request};
 use quadwalk_physics::PhysicsParams;
 use quadwalk_virtual::{Options, PhysicsOptions, Transport, VirtualRobot};
 use std::time::Duration;
@@ -94,4 +95,48 @@ fn on_a_slope_the_robot_application_levels_the_body_from_the_imu() {
     }
     assert!(tilts[0] < 3.0, "levelled: {tilts:?}°");
     assert!(tilts[1] > 8.0, "open loop: {tilts:?}°");
+}
+
+/// Walked with the IMU on flat ground, then standing: the levelling leaves the attitude
+/// estimate's walking error (about 1°, within its deadband) alone, so the robot stands in the
+/// walking position again and takes a script's [`Action::ResetBody`] (which it refused after a
+/// walk while the levelling held a correction of about 0.5°).
+#[test]
+fn after_a_walk_with_the_imu_the_robot_stands_level_and_takes_a_reset() {
+    let robot = on_physics(PhysicsParams::default(), true);
+    let mut host = Client::connect(robot.endpoint());
+    host.wait_ready();
+    for _ in 0..120 {
+        host.send(Request::Command {
+            command: walk(1.0, 0.3),
+            at_step: None,
+        });
+        host.collect_for(Duration::from_millis(50));
+    }
+    // The walk ends its cycle (up to 3.65 s at the planned walk's top speed) and the COM
+    // shift settles; then a second of standing still.
+    let mut standing_since = None;
+    for k in 0..400 {
+        host.send(Request::Command {
+            command: boot_stand(),
+            at_step: None,
+        });
+        host.collect_for(Duration::from_millis(50));
+        let standing = host.telemetry().last().unwrap().tick.state == BodyState::Standing;
+        standing_since = standing.then(|| standing_since.unwrap_or(k));
+        if standing_since.is_some_and(|s| k >= s + 20) {
+            break;
+        }
+    }
+    assert!(standing_since.is_some(), "never stood still");
+    let last = *host.telemetry().last().unwrap();
+    assert_eq!(last.tick.levelling_rad, quadwalk_core::Vector2::zeros());
+    let seq = host.send(Request::Action(Action::ResetBody));
+    let answer = host.answer(seq);
+    let physics = robot.stop().unwrap().physics.unwrap();
+    assert!(physics.verdict.upright(), "{}", physics.verdict);
+    // It walked (the reset starts the odometry over: the walk's is the last report's).
+    let walked = last.tick.world_from_body.translation.vector;
+    assert!(walked.norm() > 0.03, "{walked:?}");
+    assert!(matches!(answer, Report::Ack { .. }), "{answer:?}");
 }
