@@ -418,9 +418,11 @@ fn run(
                 1.0 / rate as f64,
             );
         }
-        port.write_queued(&mut queue)?;
+        // The status first: a host that read this step's reports finds the status at least as
+        // new (under load, the other order let a test read the step before's).
         *status.lock().unwrap_or_else(PoisonError::into_inner) =
             Status::of(&robot, micros, rig.as_ref());
+        port.write_queued(&mut queue)?;
     }
     Ok(())
 }
