@@ -688,7 +688,7 @@ impl Body {
             let swing = 1.0 - self.stance;
             let (shift_cycle_s, reach_m) = match &self.sequence {
                 Some(seq) => planner::com_bounds(
-                    &self.support(seq, &StepMotion::NONE),
+                    &self.support(seq, &StepMotion::NONE, None),
                     self.inset_m(),
                     CROSSING_M,
                     &self.unshifted_com(),
@@ -706,11 +706,13 @@ impl Body {
         }
     }
 
-    /// The support the planner's COM path runs on, the ground moving by `motion` per stance.
+    /// The support the planner's COM path runs on, the ground moving by `motion` per stance,
+    /// from the feet's `planted` points if given.
     fn support<'a>(
         &'a self,
         seq: &'a [(LegId, f32); 4],
         motion: &'a StepMotion,
+        planted: Option<&'a [Vector2<f32>; 4]>,
     ) -> planner::Support<'a> {
         planner::Support {
             seq,
@@ -718,7 +720,26 @@ impl Body {
             stance: self.stance,
             neutral: &self.neutral,
             motion,
+            planted: planted.map(|points| planner::Planted {
+                phase: self.phase,
+                points,
+            }),
         }
+    }
+
+    /// Each foot's point on the ground now, footprint frame: a stance foot's own, a swinging
+    /// foot's lift-off point (under the planner, carried with the ground).
+    fn planted_points(&self) -> [Vector2<f32>; 4] {
+        let offsets = self.gait.offsets();
+        LegId::ALL.map(|leg| {
+            let i = leg.index();
+            let foot = &self.feet[i];
+            if frac(self.phase + offsets[i]) <= self.stance {
+                foot.position.xy()
+            } else {
+                foot.liftoff
+            }
+        })
     }
 
     /// How far inside the support triangle the compensation aims, metres.
@@ -1075,8 +1096,9 @@ impl Body {
         let target = match self.config.gait.timing {
             GaitTiming::Seed => self.plan_shift(seq, &unshifted_com),
             GaitTiming::Servo => {
+                let planted = self.planted_points();
                 planner::com_target(
-                    &self.support(seq, &self.motion),
+                    &self.support(seq, &self.motion, Some(&planted)),
                     self.inset_m(),
                     CROSSING_M,
                     &unshifted_com,

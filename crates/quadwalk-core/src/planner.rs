@@ -261,7 +261,9 @@ pub fn swing_point(
 }
 
 /// The support a COM path is planned on: the gait's swing order, its feet's neutral points and
-/// the ground's motion per stance, the feet where the steady gait puts them.
+/// the ground's motion per stance; the feet where they stand on the ground now (`planted`) until
+/// they step again, and where the steady gait puts them after that (and always, without
+/// `planted`).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Support<'a> {
     /// The swing order (leg, start phase), by start phase.
@@ -274,14 +276,43 @@ pub(crate) struct Support<'a> {
     pub neutral: &'a [Vector2<f32>; 4],
     /// The ground's motion per stance.
     pub motion: &'a StepMotion,
+    /// The feet on the ground now, if the path is planned from where they stand.
+    pub planted: Option<Planted<'a>>,
+}
+
+/// Where the feet stand now: in the first cycle of a walk they stand where the robot stood,
+/// after a steering change where the old steps put them, not where the steady gait would.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Planted<'a> {
+    /// The gait phase now.
+    pub phase: f32,
+    /// Each foot's point on the ground now, footprint frame: a stance foot's own, a swinging
+    /// foot's lift-off point (carried with the ground).
+    pub points: &'a [Vector2<f32>; 4],
 }
 
 impl Support<'_> {
-    /// Every foot on the ground where the steady gait has it at `phase` (each foot's stance
-    /// extended through its swing: where it lifted, carried on), footprint frame.
+    /// Every foot on the ground at `phase`, footprint frame (each foot's stance extended
+    /// through its swing: where it lifted, carried on): where it stands now, carried with the
+    /// ground, while that is its stance (within half a cycle of now, either way); where the
+    /// steady gait has it otherwise.
     fn feet_at(&self, phase: f32) -> [Vector2<f32>; 4] {
+        // From now to `phase` (one rigid motion of the ground for every planted foot).
+        let planted = self.planted.map(|now| {
+            let from_now = frac(phase - now.phase + 0.5) - 0.5;
+            (now, from_now, self.motion.rigid(-from_now / self.stance))
+        });
         LegId::ALL.map(|leg| {
             let i = leg.index();
+            if let Some((now, from_now, carry)) = &planted {
+                let q = frac(now.phase + self.offsets[i]);
+                if -q <= *from_now
+                    && *from_now < self.stance - q
+                    && let Some(point) = now.points.get(i)
+                {
+                    return carry.apply(point);
+                }
+            }
             let q = frac(phase + self.offsets[i]);
             self.motion
                 .ground_point(&self.neutral[i], 0.5 - q / self.stance)
@@ -297,9 +328,10 @@ impl Support<'_> {
 /// swings whose triangles share a region the two meet at one point of it ([`handover`]);
 /// between swings whose triangles share only a diagonal, the COM leaves the one `crossing`
 /// before the diagonal and enters the next `crossing` past it, crossing in the four-foot
-/// phase. Each hand-over is planned on the feet where the steady gait has them in the
-/// four-foot phase of that hand-over, so the plan moves with the ground and never jumps when
-/// a foot lifts or lands. Through the eight waypoints a monotone cubic Hermite curve (tangents
+/// phase. Each hand-over is planned on the feet where they are in the four-foot phase of that
+/// hand-over ([`Support`]: where they stand now, carried with the ground, until they step
+/// again; where the steady gait has them after that), so the plan moves with the ground and
+/// never jumps when a foot lifts or lands. Through the eight waypoints a monotone cubic Hermite curve (tangents
 /// by the harmonic mean of the neighbouring slopes, zero where a coordinate turns back:
 /// Fritsch & Butland 1984) gives position and velocity continuous over the whole cycle, no
 /// overshoot past a waypoint in either coordinate, and the COM moving all cycle long instead

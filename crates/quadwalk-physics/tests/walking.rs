@@ -20,8 +20,8 @@ fn forward() -> Command {
 /// Every steering direction of the walk gait, 30 s on flat ground with COM compensation, the
 /// motion planned for the servos: upright, the true displacement within 15 % of the odometry's
 /// and within 10° of its direction, the heading change within 15 % of the odometry's (within
-/// 10° of it where it turns less than 0.1 rad), and the stance feet on the ground in at least
-/// 90 % of their samples (the README's table).
+/// 10° of it where it turns less than 0.1 rad), the stance feet on the ground in at least 90 %
+/// of their samples and the worst tilt under 5° (the README's table).
 #[test]
 fn every_direction_goes_where_it_is_steered() {
     let robot = Robot::default_robot();
@@ -64,13 +64,15 @@ fn every_direction_goes_where_it_is_steered() {
             ),
         }
         assert!(v.contact.unwrap().stance_on >= 0.9, "{name}: {v}");
+        // The first cycle too: its feet stand where the robot stood (the README).
+        assert!(v.worst_tilt_rad < 5f32.to_radians(), "{name}: {v}");
     }
 }
 
 /// The COM compensation at stance 0.75 and 0.8 (10 s forward): with it the walk goes where the
-/// odometry says (within 15 %) and rocks less on average (mean tilt under 0.7 of that without);
-/// without it the walk covers under 60 % of the odometry. The worst tilt is *not* halved: it is
-/// the first cycle's, where the feet start from their standing points (the README).
+/// odometry says (within 15 %), rocks less on average (mean tilt under 0.7 of that without) and
+/// its worst tilt is at most half of the worst without; without it the walk covers under 60 %
+/// of the odometry.
 #[test]
 fn com_compensation_keeps_the_walk_on_its_odometry() {
     let robot = Robot::default_robot();
@@ -88,7 +90,7 @@ fn com_compensation_keeps_the_walk_on_its_odometry() {
         assert!(off.distance_ratio().unwrap() < 0.6, "{off}");
         assert!(on.mean_tilt_rad < 0.7 * off.mean_tilt_rad, "{on} vs {off}");
         assert!(
-            on.worst_tilt_rad > 0.5 * off.worst_tilt_rad,
+            on.worst_tilt_rad <= 0.5 * off.worst_tilt_rad,
             "{on} vs {off}"
         );
     }
