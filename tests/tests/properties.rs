@@ -1213,6 +1213,28 @@ fn walk_gait_keeps_ten_millimetres_of_margin_at_every_tick_with_stance_0_8() {
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
+/// The planned walk (the default robot's timing) at stance 0.75 and 0.8, every steering case,
+/// 12 s from standing (three cycles and more): the margin the core reports stays at least 5 mm
+/// at every tick, the first cycle's hand-overs included. (Its feet still stand where the robot
+/// stood: planned on the feet of the steady gait, the forward walk's second swing passed
+/// 1.5 mm from the diagonal.)
+#[test]
+fn the_planned_walk_keeps_five_millimetres_of_margin_from_the_first_cycle_on() {
+    let mut failures = Vec::new();
+    for stance in [0.75, 0.8] {
+        let mut config = RobotConfig::PLANNED;
+        config.gait.stance_fraction = stance;
+        for (name, forward, left, turn) in STABILITY_CASES {
+            let (min, swinging) = min_margin(config, &walk(Gait::Walk, forward, left, turn), 12.0);
+            assert!(swinging > 100, "{name}: the feet hardly swung");
+            if min < 0.005 {
+                failures.push(format!("stance {stance} {name}: min margin {min} m"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
 #[test]
 fn walk_gait_with_stance_0_75_and_compensation_never_loses_more_than_a_millimetre() {
     let mut config = RobotConfig::SEED;

@@ -27,7 +27,7 @@
 //! (`Home`, `Moving`) or `posture` + `place_feet` (IK, servo calibration), then `balance`
 //! (support polygon, COM, margin).
 
-use crate::balance::{Levelling, Measured, Measurement};
+use crate::balance::{FallTest, Gravity, Levelling, Measured, Measurement};
 use crate::config::{GaitTiming, RobotConfig};
 use crate::gait::{Gait, StepMotion, frac, swing_point};
 use crate::leg::{self, Joint, JointAngles, LegId, LegPoints};
@@ -59,14 +59,6 @@ const CROSSING_M: f32 = 0.008;
 /// between two support triangles. A shorter one (stance fraction 0.75 has none) makes the
 /// transition reach into the swings on either side, centred on the hand-over.
 const MIN_TRANSITION: f32 = 0.05;
-
-/// Gravity's direction must point at least this far (its z in the footprint frame, the cosine
-/// of the tilt: 78°) into the feet's plane for the COM to be projected along it.
-const MIN_DOWN_Z: f32 = 0.2;
-
-/// Gravity's filtered direction this close to straight down, without a measurement, is
-/// straight down: the COM is projected as without the balance again.
-const GRAVITY_FADED: f32 = 1e-4;
 
 /// The slowest cadence while walking, as a fraction of the maximum speed, so a stop completes.
 const MIN_CADENCE: f32 = 0.1;
@@ -497,8 +489,8 @@ impl Pose {
     }
 }
 
-/// The support polygon, the COM and the margin of one tick.
-struct Balance {
+/// How the body stands on its feet this tick: the support polygon, the COM and the margin.
+struct Footing {
     support: SupportPolygon,
     com_m: Vector3<f32>,
     com_ground_m: Vector2<f32>,
@@ -564,17 +556,10 @@ pub struct Body {
     level: Levelling,
     /// This tick's measured attitude, if one was handed in.
     measured: Option<Measured>,
-    /// The cosines of the fall and the upright tilts (the tests compare cosines).
-    cos_fall_tilt: f32,
-    cos_upright_tilt: f32,
-    /// Roll and pitch both within this cannot make a fall's tilt: `acos √cos_fall_tilt`.
-    fall_free_rad: f32,
-    /// The cosine of half the fall tilt: the look-ahead applies beyond it.
-    cos_half_fall_tilt: f32,
-    /// Gravity's direction in the footprint frame, low-passed over
-    /// [`crate::BalanceParams::gravity_filter_s`]: the ground's slope, which the COM is
-    /// projected along, without the gait's rocking. `None` without a measurement.
-    gravity: Option<Vector3<f32>>,
+    /// The fall and upright tests.
+    fall: FallTest,
+    /// Gravity's direction, low-passed, which the COM is projected along.
+    gravity: Gravity,
     tick: u64,
 }
 
@@ -621,11 +606,8 @@ impl Body {
             crouch_deg: walking_deg(&config, &crouch),
             level: Levelling::NONE,
             measured: None,
-            cos_fall_tilt: libm::cosf(config.balance.fall_tilt_rad),
-            cos_half_fall_tilt: libm::cosf(0.5 * config.balance.fall_tilt_rad),
-            fall_free_rad: libm::acosf(crate::fpu::sqrtf(libm::cosf(config.balance.fall_tilt_rad))),
-            cos_upright_tilt: libm::cosf(config.balance.upright_tilt_rad),
-            gravity: None,
+            fall: FallTest::new(&config.balance),
+            gravity: Gravity::NONE,
             tick: 0,
         };
         // Seed the COM estimate with the standing pose (the planner's COM path starts there).
@@ -886,9 +868,7 @@ impl Body {
                 upright_s,
             } => {
                 timed_move.advance(dt);
-                let upright = self
-                    .measured
-                    .is_some_and(|m| m.cos_tilt() > self.cos_upright_tilt);
+                let upright = self.measured.is_some_and(|m| self.fall.is_upright(&m));
                 *upright_s = if upright { *upright_s + dt } else { 0.0 };
                 let s = &self.command.steering;
                 let motion_commanded = self.command.mode == Mode::Walk
@@ -905,19 +885,9 @@ impl Body {
         }
     }
 
-    /// A measured tilt beyond the fall limit (now, or a look-ahead away once beyond half of
-    /// it and still tilting over: the rates' spikes at footfalls do not count near upright,
-    /// nor a quick recovery) while the body stands or walks on its feet.
+    /// A measured fall ([`FallTest::is_fall`]) while the body stands or walks on its feet.
     fn has_fallen(&self) -> bool {
-        let lookahead_s = self.config.balance.fall_lookahead_s;
-        !self.state.is_servo_driven()
-            && self.measured.is_some_and(|m| {
-                let cos_tilt = m.cos_tilt();
-                cos_tilt < self.cos_fall_tilt
-                    || (cos_tilt < self.cos_half_fall_tilt
-                        && m.tilting_over()
-                        && m.cos_tilt_ahead(lookahead_s, self.fall_free_rad) < self.cos_fall_tilt)
-            })
+        !self.state.is_servo_driven() && self.measured.is_some_and(|m| self.fall.is_fall(&m))
     }
 
     /// Stops where the body is and moves every servo to the safe crouch.
@@ -927,7 +897,7 @@ impl Body {
             upright_s: 0.0,
         };
         self.settle = ShiftBlend::DONE;
-        self.gravity = None;
+        self.gravity = Gravity::NONE;
         self.steering = self.steering.standing_still();
     }
 
@@ -993,7 +963,7 @@ impl Body {
         // at the walking position, with no shift: nothing is left to fade when it is done, and
         // gravity's filter starts again on the feet.
         self.settle = ShiftBlend::DONE;
-        self.gravity = None;
+        self.gravity = Gravity::NONE;
     }
 
     fn enter_standing(&mut self) {
@@ -1255,11 +1225,19 @@ impl Body {
                 pose
             }
         };
-        self.gravity = self.filter_gravity(&pose, dt);
-        // None when the body lies too far over for a projection onto its feet's plane to mean
-        // anything.
-        let down = self.gravity.filter(|d| d.z < -MIN_DOWN_Z);
-        let balance = balance(&self.config, &pose, &legs, &feet, down.as_ref());
+        // Gravity from the measurement while the body is on its feet; none while the servos
+        // are driven.
+        if self.state.is_servo_driven() {
+            self.gravity = Gravity::NONE;
+        } else {
+            let measured = self
+                .measured
+                .map(|m| pose.footprint_from_body.rotation * m.down_in_body());
+            self.gravity
+                .update(measured, self.config.balance.gravity_filter_s, dt);
+        }
+        let down = self.gravity.projection();
+        let footing = footing(&self.config, &pose, &legs, &feet, down.as_ref());
         let world_from_footprint = self.odometry.world_from_footprint();
         TickOutput {
             tick: self.tick,
@@ -1270,10 +1248,10 @@ impl Body {
             joints: self.joints,
             legs,
             feet,
-            com_m: balance.com_m,
-            com_ground_m: balance.com_ground_m,
-            support: balance.support,
-            stability_margin_m: balance.margin_m,
+            com_m: footing.com_m,
+            com_ground_m: footing.com_ground_m,
+            support: footing.support,
+            stability_margin_m: footing.margin_m,
             compensation_m: self.shift,
             world_from_body: world_from_footprint * pose.footprint_from_body,
             world_from_footprint,
@@ -1284,29 +1262,6 @@ impl Body {
             speed_limited: self.speed_limited,
             error,
         }
-    }
-
-    /// Gravity's direction in the footprint frame, low-passed over
-    /// [`crate::BalanceParams::gravity_filter_s`]: from straight down toward the measured one
-    /// while the body is on its feet with a measurement, back toward straight down without
-    /// one (an IMU that stopped), and none once back there (the open-loop path) or while the
-    /// servos are driven.
-    fn filter_gravity(&self, pose: &Pose, dt: f32) -> Option<Vector3<f32>> {
-        const DOWN: Vector3<f32> = Vector3::new(0.0, 0.0, -1.0);
-        if self.state.is_servo_driven() {
-            return None;
-        }
-        let target = self
-            .measured
-            .map(|m| pose.footprint_from_body.rotation * m.down_in_body());
-        if target.is_none() && self.gravity.is_none() {
-            return None;
-        }
-        let k = crate::fpu::clamp(dt / self.config.balance.gravity_filter_s, 0.0, 1.0);
-        let g = self.gravity.unwrap_or(DOWN);
-        let next = g + (target.unwrap_or(DOWN) - g) * k;
-        let back = target.is_none() && (next - DOWN).norm_squared() < GRAVITY_FADED * GRAVITY_FADED;
-        (!back).then_some(next)
     }
 
     /// `Home` and `Moving`: the servos follow `deg`, the feet go where the legs put them, and
@@ -1446,13 +1401,13 @@ fn walking_deg(config: &RobotConfig, angles: &[JointAngles; 4]) -> [[f32; 3]; 4]
 
 /// The support polygon of the feet in stance, the COM, and the static stability margin (with
 /// no foot down: minus the distance to the nearest foot).
-fn balance(
+fn footing(
     config: &RobotConfig,
     pose: &Pose,
     legs: &[LegPoints; 4],
     feet: &[FootState; 4],
     down: Option<&Vector3<f32>>,
-) -> Balance {
+) -> Footing {
     // The feet in stance, counter-clockwise around the body.
     let mut stance_points = [Vector2::zeros(); 4];
     let mut n = 0;
@@ -1483,7 +1438,7 @@ fn balance(
     } else {
         support.margin(&com_ground_m)
     };
-    Balance {
+    Footing {
         support,
         com_m,
         com_ground_m,

@@ -29,8 +29,10 @@
 //! - **attitude** — [`Attitude`]: the body's roll and pitch from an IMU (a Mahony filter); the
 //!   robot application runs it and hands its estimate to the tick.
 //! - **balance** — [`Measurement`] (the measured attitude, an optional input of
-//!   [`Body::tick_measured`]), [`BalanceParams`] and [`Levelling`]: body levelling, the COM
-//!   projected along measured gravity, fall detection and the safe crouch.
+//!   [`Body::tick_measured`]), [`BalanceParams`]; its parts `levelling` ([`Levelling`]: the
+//!   body turned level on a slope), `fall` (the fall and upright tests) and `gravity` (the
+//!   measured gravity, low-passed, the COM is projected along). The body runs them and the
+//!   safe crouch.
 //!
 //! ## Units and frames
 //! SI everywhere: metres, radians, seconds (servo degrees exist only in [`servo`]). Frames follow

@@ -331,9 +331,9 @@ impl Support<'_> {
 /// phase. Each hand-over is planned on the feet where they are in the four-foot phase of that
 /// hand-over ([`Support`]: where they stand now, carried with the ground, until they step
 /// again; where the steady gait has them after that), so the plan moves with the ground and
-/// never jumps when a foot lifts or lands. Through the eight waypoints a monotone cubic Hermite curve (tangents
-/// by the harmonic mean of the neighbouring slopes, zero where a coordinate turns back:
-/// Fritsch & Butland 1984) gives position and velocity continuous over the whole cycle, no
+/// never jumps when a foot lifts or lands. Through the eight waypoints a monotone cubic
+/// Hermite curve (tangents by the harmonic mean of the neighbouring slopes, zero where a
+/// coordinate turns back: Fritsch & Butland 1984) gives position and velocity continuous over the whole cycle, no
 /// overshoot past a waypoint in either coordinate, and the COM moving all cycle long instead
 /// of within the four-foot phase alone. `near` is the COM the body would have unshifted.
 pub(crate) fn com_target(
