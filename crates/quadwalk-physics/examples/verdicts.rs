@@ -1,5 +1,6 @@
 //! The physics' verdicts on the default robot: every steering direction, COM compensation on
-//! and off, every gait at two speeds, terrain, and the sensitivity to mass and servo.
+//! and off, every gait at two speeds, terrain (each open loop and with the IMU in the loop),
+//! and the sensitivity to mass and servo (open loop).
 //!
 //! `cargo run --release -p quadwalk-physics --example verdicts [directions|trot|seed|compensation|gaits|terrain|sweep]…`
 //! (all sections when none is named). Each line is one run's verdict.
@@ -56,6 +57,81 @@ fn line(name: &str, v: &Verdict) {
     println!("{name:<28} {v}");
 }
 
+/// One run of a table: its name, robot, world, command and length.
+struct Case<'a> {
+    name: String,
+    robot: &'a Robot,
+    params: PhysicsParams,
+    command: Command,
+    seconds: f64,
+}
+
+impl<'a> Case<'a> {
+    fn new(
+        name: impl Into<String>,
+        robot: &'a Robot,
+        params: PhysicsParams,
+        command: Command,
+        seconds: f64,
+    ) -> Case<'a> {
+        Case {
+            name: name.into(),
+            robot,
+            params,
+            command,
+            seconds,
+        }
+    }
+}
+
+/// Every steering direction of `gait` at 0.2 m/s, 30 s on `params`.
+fn directions(robot: &Robot, gait: Gait, params: PhysicsParams) -> Vec<Case<'_>> {
+    DIRECTIONS
+        .iter()
+        .map(|(name, d)| Case::new(*name, robot, params, walk(gait, *d, 0.2), 30.0))
+        .collect()
+}
+
+/// Every case of a table open loop, then with the IMU ([`Trial::judge_with_imu`]: 0.7 s
+/// standing first; a line follows where the balance reported a fall), each run on a thread of
+/// its own (they are independent).
+fn table(cases: &[Case<'_>]) -> Result<(), String> {
+    type Run = Result<(Verdict, bool), String>;
+    let runs: Vec<Run> = std::thread::scope(|s| {
+        let handles: Vec<_> = [false, true]
+            .into_iter()
+            .flat_map(|imu| cases.iter().map(move |c| (imu, c)))
+            .map(|(imu, c)| {
+                s.spawn(move || -> Run {
+                    if imu {
+                        Trial::judge_with_imu(c.robot, c.params, &c.command, c.seconds)
+                            .map_err(|e| e.to_string())
+                    } else {
+                        Ok((judge(c.robot, c.params, &c.command, c.seconds)?, false))
+                    }
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|_| Err("a run panicked".into())))
+            .collect()
+    });
+    for (i, run) in runs.into_iter().enumerate() {
+        let (v, reported_fall) = run?;
+        let case = &cases[i % cases.len()];
+        if i < cases.len() {
+            line(&case.name, &v);
+        } else {
+            line(&format!("{}, IMU", case.name), &v);
+            if reported_fall {
+                println!("{:<28} the balance reported a fall", "");
+            }
+        }
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let robot = Robot::default_robot();
     let sections: Vec<String> = std::env::args().skip(1).collect();
@@ -63,49 +139,54 @@ fn main() -> ExitCode {
     let p = PhysicsParams::default();
     let run = || -> Result<(), String> {
         if wants("directions") {
-            println!("## directions: walk gait, 0.2 m/s, COM compensation on, 30 s flat");
-            for (name, d) in DIRECTIONS {
-                line(name, &judge(&robot, p, &walk(Gait::Walk, d, 0.2), 30.0)?);
-            }
+            println!(
+                "## directions: walk gait, 0.2 m/s, COM compensation on, 30 s flat; IMU off, then on"
+            );
+            table(&directions(&robot, Gait::Walk, p))?;
         }
         if wants("trot") {
-            println!("## directions: trot, 0.2 m/s, 30 s flat");
-            for (name, d) in DIRECTIONS {
-                line(name, &judge(&robot, p, &walk(Gait::Trot, d, 0.2), 30.0)?);
-            }
+            println!("## directions: trot, 0.2 m/s, 30 s flat; IMU off, then on");
+            table(&directions(&robot, Gait::Trot, p))?;
         }
         if wants("seed") {
-            println!("## directions under the seed's timing: walk gait, 0.2 m/s, 30 s flat");
+            println!(
+                "## directions under the seed's timing: walk gait, 0.2 m/s, 30 s flat; IMU off, then on"
+            );
             let mut seed = robot.clone();
             seed.config.gait.timing = GaitTiming::Seed;
-            for (name, d) in DIRECTIONS {
-                line(name, &judge(&seed, p, &walk(Gait::Walk, d, 0.2), 30.0)?);
-            }
+            table(&directions(&seed, Gait::Walk, p))?;
         }
         if wants("compensation") {
-            println!("## COM compensation: walk gait forward 0.2 m/s, 10 s");
-            for stance in [0.75, 0.8] {
-                for comp in [false, true] {
-                    let r = with_gait(&robot, stance, comp);
-                    let v = judge(&r, p, &walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2), 10.0)?;
-                    line(
-                        &format!(
-                            "stance {stance} compensation {}",
-                            if comp { "on" } else { "off" }
-                        ),
-                        &v,
-                    );
-                }
-            }
+            println!("## COM compensation: walk gait forward 0.2 m/s, 10 s; IMU off, then on");
+            let robots: Vec<(String, Robot)> = [0.75, 0.8]
+                .into_iter()
+                .flat_map(|stance| [false, true].map(move |comp| (stance, comp)))
+                .map(|(stance, comp)| {
+                    let on_off = if comp { "on" } else { "off" };
+                    (
+                        format!("stance {stance} compensation {on_off}"),
+                        with_gait(&robot, stance, comp),
+                    )
+                })
+                .collect();
+            let forward = walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
+            let cases: Vec<Case<'_>> = robots
+                .iter()
+                .map(|(name, r)| Case::new(name.clone(), r, p, forward, 10.0))
+                .collect();
+            table(&cases)?;
         }
         if wants("gaits") {
-            println!("## gaits forward, 6 s");
-            for gait in Gait::NAMED {
-                for speed in [0.1, 0.3] {
-                    let v = judge(&robot, p, &walk(gait, [1.0, 0.0, 0.0], speed), 6.0)?;
-                    line(&format!("{gait:?} {speed} m/s"), &v);
-                }
-            }
+            println!("## gaits forward, 6 s; IMU off, then on");
+            let cases: Vec<Case<'_>> = Gait::NAMED
+                .into_iter()
+                .flat_map(|gait| [0.1, 0.3].map(move |speed| (gait, speed)))
+                .map(|(gait, speed)| {
+                    let command = walk(gait, [1.0, 0.0, 0.0], speed);
+                    Case::new(format!("{gait:?} {speed} m/s"), &robot, p, command, 6.0)
+                })
+                .collect();
+            table(&cases)?;
         }
         if wants("terrain") {
             println!(
@@ -113,7 +194,7 @@ fn main() -> ExitCode {
             );
             let ten = 10f32.to_radians();
             let slope = |angle_rad: f32| Feature::Slope { angle_rad };
-            let cases = [
+            let features = [
                 ("slope +10°", slope(ten), 0.0),
                 ("slope -10°", slope(-ten), 0.0),
                 // Rising 45° to the left of the walk: up and across it at once (a slope that
@@ -134,47 +215,24 @@ fn main() -> ExitCode {
                 ),
             ];
             let forward = walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
-            let on = |feature, direction_rad| PhysicsParams {
-                terrain: Terrain {
-                    feature,
-                    direction_rad,
-                    start_m: TERRAIN_START_M,
-                },
-                ..p
-            };
-            for (name, feature, direction) in cases {
-                line(
-                    name,
-                    &judge(&robot, on(feature, direction), &forward, 30.0)?,
-                );
-            }
-            // With the IMU, each run on a thread of its own (they are independent).
-            let runs: Vec<Result<(Verdict, bool), String>> = std::thread::scope(|s| {
-                let handles: Vec<_> = cases
-                    .iter()
-                    .map(|&(_, feature, direction)| {
-                        let (robot, forward) = (&robot, &forward);
-                        s.spawn(move || {
-                            Trial::judge_with_imu(robot, on(feature, direction), forward, 30.0)
-                                .map_err(|e| e.to_string())
-                        })
-                    })
-                    .collect();
-                handles
-                    .into_iter()
-                    .map(|h| h.join().unwrap_or_else(|_| Err("a run panicked".into())))
-                    .collect()
-            });
-            for ((name, ..), run) in cases.iter().zip(runs) {
-                let (v, core_fell) = run?;
-                line(&format!("{name}, IMU"), &v);
-                if core_fell {
-                    println!("{:<28} the balance reported a fall", "");
-                }
-            }
+            let cases: Vec<Case<'_>> = features
+                .into_iter()
+                .map(|(name, feature, direction_rad)| {
+                    let params = PhysicsParams {
+                        terrain: Terrain {
+                            feature,
+                            direction_rad,
+                            start_m: TERRAIN_START_M,
+                        },
+                        ..p
+                    };
+                    Case::new(name, &robot, params, forward, 30.0)
+                })
+                .collect();
+            table(&cases)?;
         }
         if wants("sweep") {
-            println!("## sensitivity: walk gait forward 0.2 m/s, 20 s");
+            println!("## sensitivity: walk gait forward 0.2 m/s, 20 s, open loop");
             let forward = walk(Gait::Walk, [1.0, 0.0, 0.0], 0.2);
             for (name, scale) in [
                 ("the seed's masses (0.64 kg)", None),

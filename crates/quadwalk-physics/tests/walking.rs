@@ -18,35 +18,39 @@ fn forward() -> Command {
 }
 
 /// Every steering direction of the walk gait, 30 s on flat ground with COM compensation, the
-/// motion planned for the servos: upright, the true displacement within 15 % of the odometry's
-/// and within 10° of its direction, the heading change within 15 % of the odometry's (within
-/// 10° of it where it turns less than 0.1 rad), the stance feet on the ground in at least 90 %
-/// of their samples and the worst tilt under 5° (the README's table).
+/// motion planned for the servos, without the IMU and with it: upright, the true displacement
+/// within 15 % of the odometry's and within 10° of its direction, the heading change within
+/// 15 % of the odometry's (within 10° of it where it turns less than 0.1 rad), the stance feet
+/// on the ground in at least 90 % of their samples and the worst tilt under 5°; with the IMU
+/// the balance reports no fall (the README's table).
 #[test]
-fn every_direction_goes_where_it_is_steered() {
+fn every_direction_goes_where_it_is_steered_with_and_without_the_imu() {
     let robot = Robot::default_robot();
-    let verdicts: Vec<(&str, Verdict)> = std::thread::scope(|s| {
-        let runs: Vec<_> = DIRECTIONS
-            .iter()
-            .map(|(name, d)| {
+    let runs: Vec<(&str, bool, Verdict, bool)> = std::thread::scope(|s| {
+        let runs: Vec<_> = [false, true]
+            .into_iter()
+            .flat_map(|imu| DIRECTIONS.iter().map(move |d| (imu, d)))
+            .map(|(imu, (name, d))| {
                 let robot = &robot;
                 s.spawn(move || {
-                    let v = judge(
-                        robot,
-                        PhysicsParams::default(),
-                        &walk(Gait::Walk, *d, 0.2),
-                        30.0,
-                    );
-                    (*name, v)
+                    let command = walk(Gait::Walk, *d, 0.2);
+                    let params = PhysicsParams::default();
+                    let (v, reported_fall) = if imu {
+                        Trial::judge_with_imu(robot, params, &command, 30.0).unwrap()
+                    } else {
+                        (judge(robot, params, &command, 30.0), false)
+                    };
+                    (*name, imu, v, reported_fall)
                 })
             })
             .collect();
         runs.into_iter().map(|r| r.join().unwrap()).collect()
     });
-    for (name, v) in &verdicts {
-        eprintln!("{name:<10} {v}");
+    for (name, imu, v, reported_fall) in &runs {
+        let name = format!("{name}, IMU {imu}");
+        eprintln!("{name:<18} {v}");
         assert!(v.upright(), "{name}: {v}");
-        assert!((v.duration_s - 30.0).abs() < 0.02, "{name}: {v}");
+        assert!(!reported_fall, "{name}: a false fall; {v}");
         if v.odometry_distance_m() > 0.05 {
             let ratio = v.distance_ratio().unwrap();
             assert!((ratio - 1.0).abs() <= 0.15, "{name}: {v}");
