@@ -504,6 +504,28 @@ const NO_LEG: LegPoints = LegPoints {
     foot: Vector3::new(0.0, 0.0, 0.0),
 };
 
+/// A gait's bounds under the planner. The named gaits' are computed once, on the body standing
+/// as [`Body::new`] makes it, so a gait change costs a tick nothing (it cost 6–7 thousand
+/// instructions on the Cortex-M7); a custom gait's when it is chosen.
+#[derive(Clone, Copy, Debug)]
+struct GaitBounds {
+    /// The fastest stance-foot speed, m/s.
+    top_speed_mps: f32,
+    /// The COM path's shortest cycle, s (0 without one).
+    shift_cycle_s: f32,
+    /// How long the shift before the first step and back after the last takes, s.
+    blend_s: f32,
+}
+
+impl GaitBounds {
+    /// The seed's timing has none: no top speed, the seed's shift time.
+    const NONE: GaitBounds = GaitBounds {
+        top_speed_mps: 0.0,
+        shift_cycle_s: 0.0,
+        blend_s: SHIFT_TIME_S,
+    };
+}
+
 /// The robot's body: all the state of the motion core. Feed it [`Body::tick`].
 #[derive(Clone, Debug)]
 pub struct Body {
@@ -518,6 +540,8 @@ pub struct Body {
     stance: f32,
     /// The planner's bounds of this robot ([`GaitTiming::Servo`]).
     planner: Planner,
+    /// The named gaits' bounds, in [`Gait::NAMED`] order.
+    bounds: [GaitBounds; 6],
     /// Under the planner: the fastest stance-foot speed of `gait`, m/s.
     top_speed_mps: f32,
     /// Under the planner: the COM path's shortest cycle in `gait`, s (0 without one).
@@ -580,6 +604,7 @@ impl Body {
             sequence: None,
             stance: config.gait.stance_fraction,
             planner: Planner::new(&config, &neutral),
+            bounds: [GaitBounds::NONE; 6],
             top_speed_mps: 0.0,
             shift_cycle_s: 0.0,
             blend_s: SHIFT_TIME_S,
@@ -612,6 +637,12 @@ impl Body {
         };
         // Seed the COM estimate with the standing pose (the planner's COM path starts there).
         body.com_ground = body.output(0.0, None).com_ground_m;
+        let mut bounds = [GaitBounds::NONE; 6];
+        for (slot, gait) in bounds.iter_mut().zip(Gait::NAMED) {
+            body.set_gait_shape(gait);
+            *slot = body.gait_bounds();
+        }
+        body.bounds = bounds;
         body.set_gait(Gait::Walk);
         Ok(body)
     }
@@ -653,6 +684,19 @@ impl Body {
     }
 
     fn set_gait(&mut self, gait: Gait) {
+        self.set_gait_shape(gait);
+        // A custom gait's kind is past the named ones.
+        let bounds = match self.bounds.get(usize::from(gait.kind())) {
+            Some(bounds) => *bounds,
+            None => self.gait_bounds(),
+        };
+        self.top_speed_mps = bounds.top_speed_mps;
+        self.shift_cycle_s = bounds.shift_cycle_s;
+        self.blend_s = bounds.blend_s;
+    }
+
+    /// The gait, its stance and its swing order.
+    fn set_gait_shape(&mut self, gait: Gait) {
         self.gait = gait;
         let cfg = &self.config.gait;
         let planned = cfg.timing == GaitTiming::Servo;
@@ -666,35 +710,49 @@ impl Body {
         } else {
             None
         };
-        if planned {
-            let swing = 1.0 - self.stance;
-            let (shift_cycle_s, reach_m) = match &self.sequence {
-                Some(seq) => planner::com_bounds(
-                    &self.support(seq, &StepMotion::NONE, None),
-                    self.inset_m(),
-                    CROSSING_M,
-                    &self.unshifted_com(),
-                    &self.config.limits,
-                ),
-                None => (0.0, 0.0),
-            };
-            let limits = &self.config.limits;
-            self.shift_cycle_s = shift_cycle_s;
-            self.top_speed_mps = self.planner.top_speed_mps(swing, shift_cycle_s);
+    }
+
+    /// The current gait's bounds on the body as it stands now (none under the seed's timing).
+    fn gait_bounds(&self) -> GaitBounds {
+        if self.config.gait.timing != GaitTiming::Servo {
+            return GaitBounds::NONE;
+        }
+        let swing = 1.0 - self.stance;
+        let (shift_cycle_s, reach_m) = match &self.sequence {
+            Some(seq) => planner::com_bounds(
+                &planner::Support {
+                    seq,
+                    offsets: self.gait.offsets(),
+                    stance: self.stance,
+                    neutral: &self.neutral,
+                    motion: &StepMotion::NONE,
+                    planted: None,
+                },
+                self.inset_m(),
+                CROSSING_M,
+                &self.unshifted_com(),
+                &self.config.limits,
+            ),
+            None => (0.0, 0.0),
+        };
+        let limits = &self.config.limits;
+        GaitBounds {
+            top_speed_mps: self.planner.top_speed_mps(swing, shift_cycle_s),
+            shift_cycle_s,
             // A smoothstep over d peaks at 1.5·d/t and 6·d/t².
-            self.blend_s = SHIFT_TIME_S
+            blend_s: SHIFT_TIME_S
                 .max(1.5 * reach_m / limits.body_speed_mps)
-                .max(crate::fpu::sqrtf(6.0 * reach_m / limits.body_accel_mps2));
+                .max(crate::fpu::sqrtf(6.0 * reach_m / limits.body_accel_mps2)),
         }
     }
 
     /// The support the planner's COM path runs on, the ground moving by `motion` per stance,
-    /// from the feet's `planted` points if given.
+    /// from the feet's `planted` points.
     fn support<'a>(
         &'a self,
         seq: &'a [(LegId, f32); 4],
         motion: &'a StepMotion,
-        planted: Option<&'a [Vector2<f32>; 4]>,
+        planted: &'a [Vector2<f32>; 4],
     ) -> planner::Support<'a> {
         planner::Support {
             seq,
@@ -702,9 +760,9 @@ impl Body {
             stance: self.stance,
             neutral: &self.neutral,
             motion,
-            planted: planted.map(|points| planner::Planted {
+            planted: Some(planner::Planted {
                 phase: self.phase,
-                points,
+                points: planted,
             }),
         }
     }
@@ -1068,7 +1126,7 @@ impl Body {
             GaitTiming::Servo => {
                 let planted = self.planted_points();
                 planner::com_target(
-                    &self.support(seq, &self.motion, Some(&planted)),
+                    &self.support(seq, &self.motion, &planted),
                     self.inset_m(),
                     CROSSING_M,
                     &unshifted_com,
