@@ -1197,19 +1197,26 @@ fn min_margin(config: RobotConfig, command: &Command, seconds: f32) -> (f32, usi
     (min, swinging)
 }
 
+/// The steering cases whose walk gait, `seconds` from standing, gets closer than `least_m` to
+/// the edge of the support (their smallest margin, [`min_margin`]).
+fn margin_failures(config: RobotConfig, seconds: f32, least_m: f32) -> Vec<String> {
+    STABILITY_CASES
+        .iter()
+        .filter_map(|&(name, forward, left, turn)| {
+            let (min, swinging) =
+                min_margin(config, &walk(Gait::Walk, forward, left, turn), seconds);
+            assert!(swinging > 100, "{name}: the feet hardly swung");
+            (min < least_m).then(|| format!("{name}: min margin {min} m"))
+        })
+        .collect()
+}
+
 #[test]
 fn walk_gait_keeps_ten_millimetres_of_margin_at_every_tick_with_stance_0_8() {
     let config = RobotConfig::SEED;
     assert_eq!(config.gait.stance_fraction, 0.8);
     assert!(config.gait.com_compensation);
-    let mut failures = Vec::new();
-    for (name, forward, left, turn) in STABILITY_CASES {
-        let (min, swinging) = min_margin(config, &walk(Gait::Walk, forward, left, turn), 6.0);
-        assert!(swinging > 100, "{name}: the feet hardly swung");
-        if min < 0.010 {
-            failures.push(format!("{name}: min margin {min} m"));
-        }
-    }
+    let failures = margin_failures(config, 6.0, 0.010);
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
@@ -1220,32 +1227,19 @@ fn walk_gait_keeps_ten_millimetres_of_margin_at_every_tick_with_stance_0_8() {
 /// 1.5 mm from the diagonal.)
 #[test]
 fn the_planned_walk_keeps_five_millimetres_of_margin_from_the_first_cycle_on() {
-    let mut failures = Vec::new();
     for stance in [0.75, 0.8] {
         let mut config = RobotConfig::PLANNED;
         config.gait.stance_fraction = stance;
-        for (name, forward, left, turn) in STABILITY_CASES {
-            let (min, swinging) = min_margin(config, &walk(Gait::Walk, forward, left, turn), 12.0);
-            assert!(swinging > 100, "{name}: the feet hardly swung");
-            if min < 0.005 {
-                failures.push(format!("stance {stance} {name}: min margin {min} m"));
-            }
-        }
+        let failures = margin_failures(config, 12.0, 0.005);
+        assert!(failures.is_empty(), "stance {stance}: {failures:#?}");
     }
-    assert!(failures.is_empty(), "{failures:#?}");
 }
 
 #[test]
 fn walk_gait_with_stance_0_75_and_compensation_never_loses_more_than_a_millimetre() {
     let mut config = RobotConfig::SEED;
     config.gait.stance_fraction = 0.75;
-    let mut failures = Vec::new();
-    for (name, forward, left, turn) in STABILITY_CASES {
-        let (min, _) = min_margin(config, &walk(Gait::Walk, forward, left, turn), 6.0);
-        if min < -0.001 {
-            failures.push(format!("{name}: min margin {min} m"));
-        }
-    }
+    let failures = margin_failures(config, 6.0, -0.001);
     assert!(failures.is_empty(), "{failures:#?}");
 }
 

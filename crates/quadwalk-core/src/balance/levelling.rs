@@ -165,53 +165,41 @@ mod tests {
         assert_eq!(l.correction(), Vector2::zeros());
     }
 
+    /// One 10 ms step on ground tilted `(roll, pitch)`: the measurement is the ground's tilt
+    /// plus the correction; limits ±0.2 rad, gain 2.
+    fn step_on(l: &mut Levelling, (roll, pitch): (f32, f32), deadband: f32) {
+        let c = l.correction();
+        let m = Measurement::still(roll + c.x, pitch + c.y);
+        let limit = Vector2::new(0.2, 0.2);
+        l.update(Some(&m), Vector2::zeros(), limit, (2.0, deadband), 0.01);
+    }
+
     #[test]
     fn an_error_within_the_deadband_is_left_alone_and_a_slope_is_levelled_to_its_edge() {
-        let limit = Vector2::new(0.2, 0.2);
         let db = 0.026;
         // A correction built on a slope, then flat ground whose estimate leans 0.02 rad (less
         // than the deadband): the correction fades to exactly none and stays there.
         let mut l = Levelling::NONE;
         for _ in 0..300 {
-            let c = l.correction();
-            l.update(
-                Some(&Measurement::still(0.0, 0.15 + c.y)),
-                Vector2::zeros(),
-                limit,
-                (2.0, db),
-                0.01,
-            );
+            step_on(&mut l, (0.0, 0.15), db);
         }
         // Levelled to the deadband's edge, from above: no chatter across it.
+        let edge = -0.15 + db;
         assert!(
-            (l.correction().y + 0.15 - db).abs() < 1e-3,
+            (l.correction().y - edge).abs() < 1e-3,
             "{:?}",
             l.correction()
         );
         let mut last = l.correction().y;
         for _ in 0..300 {
-            let c = l.correction();
-            l.update(
-                Some(&Measurement::still(0.0, 0.15 + c.y)),
-                Vector2::zeros(),
-                limit,
-                (2.0, db),
-                0.01,
-            );
+            step_on(&mut l, (0.0, 0.15), db);
             let y = l.correction().y;
             assert!(y <= last + 1e-6 && y >= -0.15 - db, "{y} after {last}");
             last = y;
         }
         let mut in_band = false;
         for _ in 0..1000 {
-            let c = l.correction();
-            l.update(
-                Some(&Measurement::still(0.0, 0.02 + c.y)),
-                Vector2::zeros(),
-                limit,
-                (2.0, db),
-                0.01,
-            );
+            step_on(&mut l, (0.0, 0.02), db);
             // Once in the band, the fading never takes the error out of it.
             let inside = (0.02 + l.correction().y).abs() <= db + 1e-6;
             assert!(inside || !in_band, "{:?}", l.correction());
@@ -221,13 +209,7 @@ mod tests {
         // Within the band from the start: nothing is built at all.
         let mut l = Levelling::NONE;
         for _ in 0..100 {
-            l.update(
-                Some(&Measurement::still(-0.02, 0.025)),
-                Vector2::zeros(),
-                limit,
-                (2.0, db),
-                0.01,
-            );
+            step_on(&mut l, (-0.02, 0.025), db);
         }
         assert_eq!(l.correction(), Vector2::zeros());
     }
