@@ -24,7 +24,7 @@
 //! # One tick, step by step
 //! `Body::tick` = `accept` (dt and command) → `slew` → `step_state` (one transition at most) →
 //! `run_gait` (feet, odometry, phase) → `compensation_shift` → `output`, which is `drive_servos`
-//! (`Home`, `Moving`) or `posture` + `place_feet` (IK, servo calibration), then `balance`
+//! (`Home`, `Moving`) or `posture` + `place_feet` (IK, servo calibration), then `footing`
 //! (support polygon, COM, margin).
 
 use crate::balance::{FallTest, Gravity, Levelling, Measured, Measurement};
@@ -541,13 +541,9 @@ pub struct Body {
     /// The planner's bounds of this robot ([`GaitTiming::Servo`]).
     planner: Planner,
     /// The named gaits' bounds, in [`Gait::NAMED`] order.
-    bounds: [GaitBounds; 6],
-    /// Under the planner: the fastest stance-foot speed of `gait`, m/s.
-    top_speed_mps: f32,
-    /// Under the planner: the COM path's shortest cycle in `gait`, s (0 without one).
-    shift_cycle_s: f32,
-    /// How long the shift before the first step and back after the last takes, s.
-    blend_s: f32,
+    named_bounds: [GaitBounds; 6],
+    /// `gait`'s bounds.
+    bounds: GaitBounds,
     /// The last tick's command asked for more than the top speed.
     speed_limited: bool,
     /// The ground's motion per stance the gait last walked with (the planner's COM path runs
@@ -604,10 +600,8 @@ impl Body {
             sequence: None,
             stance: config.gait.stance_fraction,
             planner: Planner::new(&config, &neutral),
-            bounds: [GaitBounds::NONE; 6],
-            top_speed_mps: 0.0,
-            shift_cycle_s: 0.0,
-            blend_s: SHIFT_TIME_S,
+            named_bounds: [GaitBounds::NONE; 6],
+            bounds: GaitBounds::NONE,
             speed_limited: false,
             motion: StepMotion::NONE,
             state: State::Standing,
@@ -642,7 +636,7 @@ impl Body {
             body.set_gait_shape(gait);
             *slot = body.gait_bounds();
         }
-        body.bounds = bounds;
+        body.named_bounds = bounds;
         body.set_gait(Gait::Walk);
         Ok(body)
     }
@@ -686,13 +680,10 @@ impl Body {
     fn set_gait(&mut self, gait: Gait) {
         self.set_gait_shape(gait);
         // A custom gait's kind is past the named ones.
-        let bounds = match self.bounds.get(usize::from(gait.kind())) {
+        self.bounds = match self.named_bounds.get(usize::from(gait.kind())) {
             Some(bounds) => *bounds,
             None => self.gait_bounds(),
         };
-        self.top_speed_mps = bounds.top_speed_mps;
-        self.shift_cycle_s = bounds.shift_cycle_s;
-        self.blend_s = bounds.blend_s;
     }
 
     /// The gait, its stance and its swing order.
@@ -796,7 +787,7 @@ impl Body {
     /// servos within their limits, m/s ([`crate::planner`]); `None` under the seed's timing,
     /// which has no such limit.
     pub fn top_speed_mps(&self) -> Option<f32> {
-        (self.config.gait.timing == GaitTiming::Servo).then_some(self.top_speed_mps)
+        (self.config.gait.timing == GaitTiming::Servo).then_some(self.bounds.top_speed_mps)
     }
 
     /// Advances the body by `dt` seconds under `command` and returns every joint command.
@@ -989,7 +980,7 @@ impl Body {
             self.phase = 0.0;
             self.state = if self.sequence.is_some() {
                 State::Starting {
-                    blend: ShiftBlend::starting_at(self.shift, self.blend_s),
+                    blend: ShiftBlend::starting_at(self.shift, self.bounds.blend_s),
                 }
             } else {
                 // Any shift left from a compensated gait keeps settling.
@@ -1026,7 +1017,7 @@ impl Body {
 
     fn enter_standing(&mut self) {
         self.state = State::Standing;
-        self.settle = ShiftBlend::starting_at(self.shift, self.blend_s);
+        self.settle = ShiftBlend::starting_at(self.shift, self.bounds.blend_s);
     }
 
     fn reset_feet(&mut self) {
@@ -1090,8 +1081,8 @@ impl Body {
                     seed_cycle_s,
                     self.stance,
                     1.0 - self.stance,
-                    self.top_speed_mps,
-                    self.shift_cycle_s,
+                    self.bounds.top_speed_mps,
+                    self.bounds.shift_cycle_s,
                 );
                 self.speed_limited = t.limited;
                 self.motion = seed_motion.scaled(t.scale);
@@ -1119,8 +1110,7 @@ impl Body {
     /// The body shift that puts the COM on its planned target: [`Body::plan_shift`]'s under the
     /// seed's timing, the planner's path ([`planner::com_target`]) under the planner.
     fn planned_shift(&self, seq: &[(LegId, f32); 4]) -> Vector2<f32> {
-        let gain = self.shift_gain;
-        let unshifted_com = self.com_ground - self.shift * gain;
+        let unshifted_com = self.unshifted_com();
         let target = match self.config.gait.timing {
             GaitTiming::Seed => self.plan_shift(seq, &unshifted_com),
             GaitTiming::Servo => {
@@ -1134,7 +1124,7 @@ impl Body {
                 ) - unshifted_com
             }
         };
-        target / gain
+        target / self.shift_gain
     }
 
     /// Moves every foot through `dphase` of the gait: stance feet with the ground (all by the
@@ -1206,7 +1196,7 @@ impl Body {
     fn plan_shift(&self, seq: &[(LegId, f32); 4], unshifted: &Vector2<f32>) -> Vector2<f32> {
         let stance = self.stance;
         let swing = 1.0 - stance;
-        let inset = self.config.gait.stability_margin_m + MARGIN_BUFFER_M;
+        let inset = self.inset_m();
         let ground = self.feet.map(|f| f.position.xy());
         // The COM target inside the support triangle while seq[i] swings.
         let target = |i: usize| {

@@ -230,6 +230,60 @@ pub fn closest_safe_point(t: &[Vector2<f32>; 3], inset: f32, p: &Vector2<f32>) -
     best
 }
 
+/// The four feet of a hand-over from `from`'s swing to `to`'s: `a` and `b` stay down through
+/// both swings, `c` (`to`) while `from` swings, `d` (`from`) while `to` swings; `side_c` and
+/// `side_d` tell which side of a–b each lies on (the sign of a cross product).
+struct HandoverFeet {
+    a: Vector2<f32>,
+    b: Vector2<f32>,
+    c: Vector2<f32>,
+    d: Vector2<f32>,
+    side_c: f32,
+    side_d: f32,
+}
+
+impl HandoverFeet {
+    fn of(ground: &[Vector2<f32>; 4], from: LegId, to: LegId) -> HandoverFeet {
+        let mut shared = [Vector2::zeros(); 2];
+        for (slot, leg) in shared
+            .iter_mut()
+            .zip(LegId::ALL.iter().filter(|leg| **leg != from && **leg != to))
+        {
+            *slot = ground[leg.index()];
+        }
+        let [a, b] = shared;
+        let (c, d) = (ground[to.index()], ground[from.index()]);
+        let ab = b - a;
+        HandoverFeet {
+            a,
+            b,
+            c,
+            d,
+            side_c: ab.perp(&(c - a)),
+            side_d: ab.perp(&(d - a)),
+        }
+    }
+
+    /// The two triangles share a region, not only the diagonal a–b.
+    fn overlap(&self) -> bool {
+        self.side_c * self.side_d > 0.0
+    }
+
+    /// [`handover_point`] of these feet.
+    fn point(&self, inset: f32, near: &Vector2<f32>) -> Vector2<f32> {
+        let HandoverFeet { a, b, c, d, .. } = self;
+        if !self.overlap() {
+            return closest_on_segment(near, a, b);
+        }
+        // The crossing of the quadrilateral's diagonals: a–c with b–d, or a–d with b–c,
+        // whichever pair of segments really crosses.
+        match segment_crossing(a, c, b, d).or_else(|| segment_crossing(a, d, b, c)) {
+            Some(x) => closest_safe_point(&[*a, *b, x], inset, near),
+            None => closest_on_segment(near, a, b),
+        }
+    }
+}
+
 /// A point in both support triangles of a hand-over from `from`'s swing to `to`'s, closest to
 /// `near`: on the diagonal the two triangles share when `from` and `to` are diagonal to each
 /// other, else inside the triangle of the two shared feet and the diagonals' crossing.
@@ -240,33 +294,11 @@ pub(crate) fn handover_point(
     inset: f32,
     near: &Vector2<f32>,
 ) -> Vector2<f32> {
-    let mut shared = [Vector2::zeros(); 2];
-    for (slot, leg) in shared
-        .iter_mut()
-        .zip(LegId::ALL.iter().filter(|leg| **leg != from && **leg != to))
-    {
-        *slot = ground[leg.index()];
-    }
-    let [a, b] = shared;
-    // c stays down while `from` swings; d stays down while `to` swings.
-    let c = ground[to.index()];
-    let d = ground[from.index()];
-    let ab = b - a;
-    let side_c = ab.perp(&(c - a));
-    let side_d = ab.perp(&(d - a));
-    if side_c * side_d <= 0.0 {
-        return closest_on_segment(near, &a, &b);
-    }
-    // The crossing of the quadrilateral's diagonals: a–c with b–d, or a–d with b–c, whichever
-    // pair of segments really crosses.
-    match segment_crossing(&a, &c, &b, &d).or_else(|| segment_crossing(&a, &d, &b, &c)) {
-        Some(x) => closest_safe_point(&[a, b, x], inset, near),
-        None => closest_on_segment(near, &a, &b),
-    }
+    HandoverFeet::of(ground, from, to).point(inset, near)
 }
 
 /// Where segments p0–p1 and q0–q1 cross, if they do.
-pub(crate) fn segment_crossing(
+fn segment_crossing(
     p0: &Vector2<f32>,
     p1: &Vector2<f32>,
     q0: &Vector2<f32>,
@@ -310,24 +342,15 @@ pub(crate) fn handover(
     crossing: f32,
     near: &Vector2<f32>,
 ) -> Handover {
-    let mut shared = [Vector2::zeros(); 2];
-    for (slot, leg) in shared
-        .iter_mut()
-        .zip(LegId::ALL.iter().filter(|leg| **leg != from && **leg != to))
-    {
-        *slot = ground[leg.index()];
+    let feet = HandoverFeet::of(ground, from, to);
+    if feet.overlap() {
+        return Handover::Shared(feet.point(inset, near));
     }
-    let [a, b] = shared;
-    let (c, d) = (ground[to.index()], ground[from.index()]);
-    let ab = b - a;
-    let (side_c, side_d) = (ab.perp(&(c - a)), ab.perp(&(d - a)));
-    if side_c * side_d > 0.0 {
-        return Handover::Shared(handover_point(ground, from, to, inset, near));
-    }
-    let p = closest_on_segment(near, &a, &b);
+    let ab = feet.b - feet.a;
+    let p = closest_on_segment(near, &feet.a, &feet.b);
     let length = crate::fpu::norm(&ab).max(1e-9);
     // The unit normal of a–b on c's side: c stays down while `from` swings.
-    let normal = Vector2::new(-ab.y, ab.x) * (libm::copysignf(1.0, side_c) / length);
+    let normal = Vector2::new(-ab.y, ab.x) * (libm::copysignf(1.0, feet.side_c) / length);
     Handover::Across {
         exit: p + normal * crossing,
         entry: p - normal * crossing,

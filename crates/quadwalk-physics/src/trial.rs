@@ -362,22 +362,29 @@ impl Trial {
     ) -> Result<(Verdict, bool), PhysicsError> {
         let mut trial = Trial::settled(robot, params, true)?;
         let mut reported_fall = false;
-        let ticks = (seconds / f64::from(trial.dt_s)).round() as u64;
-        for _ in 0..ticks {
-            reported_fall |= trial.tick(command).state == BodyState::Fallen;
-            if trial.rig.judge.fell().is_some() {
-                break;
-            }
-        }
-        Ok((trial.verdict(), reported_fall))
+        let verdict = trial.run_watching(command, seconds, true, |out| {
+            reported_fall |= out.state == BodyState::Fallen;
+        });
+        Ok((verdict, reported_fall))
     }
 
     /// Runs `command` for `seconds` of control ticks (stopping early once fallen when
     /// `stop_on_fall`) and returns the verdict.
     pub fn run(&mut self, command: &Command, seconds: f64, stop_on_fall: bool) -> Verdict {
+        self.run_watching(command, seconds, stop_on_fall, |_| {})
+    }
+
+    /// [`Trial::run`], handing every tick's output to `watch`.
+    fn run_watching(
+        &mut self,
+        command: &Command,
+        seconds: f64,
+        stop_on_fall: bool,
+        mut watch: impl FnMut(&TickOutput),
+    ) -> Verdict {
         let ticks = (seconds / f64::from(self.dt_s)).round() as u64;
         for _ in 0..ticks {
-            self.tick(command);
+            watch(self.tick(command));
             if stop_on_fall && self.rig.judge.fell().is_some() {
                 break;
             }

@@ -633,7 +633,7 @@ mod tests {
                 "setup", "fmt", "clippy", "fresh", "test", "no_std", "msrv", "urdf", "log",
                 "render", "window", "firmware", "m7", "doc"
             ],
-            "update the README and the brief of `cargo xtask test` too"
+            "update the README and the help of `cargo xtask test` too"
         );
     }
 
